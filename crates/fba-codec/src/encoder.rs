@@ -1,0 +1,514 @@
+//! Encoding BAP frames into an FBA elementary stream (predictive mode).
+//!
+//! The encoder works one *intra period* at a time: it buffers the frames up to the next intra
+//! plane, chooses the ranges from their data (DECISIONS §5), then writes the intra plane and the
+//! P planes. Its remedies for values the syntax cannot hold, in order (DECISIONS §5, §9
+//! *Out of range*, §1b):
+//!
+//! 1. `bap_quant = 0` (unquantised) holds only ±1860 units; a period that needs more is coded at
+//!    `bap_quant = 1` (counted in [`EncodeReport::quant_fallbacks`]);
+//! 2. a root translation out of the intra reach (±3.72 m) is re-based with a placement record;
+//! 3. an angle out of the intra reach is wrapped to (−π, π], the same rotation
+//!    ([`EncodeReport::wrapped`]);
+//! 4. a frame whose difference overflows the widest P range starts a new intra plane;
+//! 5. only what none of these can code is clipped, and counted ([`EncodeReport::clipped`]).
+//!
+//! It also keeps fba's streams readable by decoders that follow the sources literally
+//! (DECISIONS §9): a short P plane that a literal `nextbits_bytealigned()` would take for
+//! stuffing before a start code is coded as an intra plane instead.
+
+use crate::arith::{AdaptiveModel, ArithEncoder, UniformModel};
+use crate::error::EncodeError;
+use crate::placement::Placement;
+use crate::quant::{MAX_BAP_QUANT, dequantise, max_level, qstep, quantise, range_v_for};
+use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeSet};
+use fba_core::bap::wrap_angle;
+use fba_core::bits::{BitWriter, start_code};
+use fba_core::{BapFrame, BapId, BapMask, GROUPS};
+
+/// Encoder settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EncoderConfig {
+    /// Global quantiser, 0..=31 (0 = unquantised; MPEG4_BODY §3.5).
+    pub bap_quant: u8,
+    /// Frames from one intra plane to the next; `None`: one second of frames (rounded up).
+    pub intra_period: Option<u32>,
+    /// Frames per second of the input.
+    pub frame_rate: f64,
+    /// Write `fba_object_plane_start_code` before every intra plane (DECISIONS §6).
+    pub plane_start_codes: bool,
+    /// Code a frame whose quantised values equal the previous frame's as a skipped frame.
+    pub skip_unchanged: bool,
+    /// Code only these BAPs (of those the input animates); `None`: all the input animates.
+    pub mask: Option<BapMask>,
+}
+
+/// Default global quantiser: step 340 (about 0.19°) for most joints.
+pub const DEFAULT_BAP_QUANT: u8 = 2;
+/// Default frame rate when the input does not say.
+pub const DEFAULT_FRAME_RATE: f64 = 25.0;
+
+impl Default for EncoderConfig {
+    fn default() -> Self {
+        EncoderConfig {
+            bap_quant: DEFAULT_BAP_QUANT,
+            intra_period: None,
+            frame_rate: DEFAULT_FRAME_RATE,
+            plane_start_codes: true,
+            skip_unchanged: false,
+            mask: None,
+        }
+    }
+}
+
+/// What the encoder did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EncodeReport {
+    /// Frames taken in.
+    pub frames: u64,
+    /// Planes written.
+    pub planes: u64,
+    /// Intra planes written.
+    pub intra_planes: u64,
+    /// Frames coded as skipped (repeats).
+    pub skipped_frames: u64,
+    /// Placement records written.
+    pub placements: u64,
+    /// Values clipped because no remedy could code them.
+    pub clipped: u64,
+    /// Angles wrapped to (−π, π] to fit an intra range.
+    pub wrapped: u64,
+    /// Intra periods coded at `bap_quant` 1 because 0 could not hold their values.
+    pub quant_fallbacks: u64,
+    /// Intra planes added because a difference overflowed the widest P range.
+    pub overflow_intra: u64,
+    /// Short P planes recoded as intra planes so that literal readers do not take them for
+    /// stuffing (DECISIONS §9).
+    pub stuffing_guard_intra: u64,
+    /// Segments ending in 21 zeros (a literal 14-bit rewind could misread what follows).
+    pub rewind_hazards: u64,
+    /// Bytes of the stream (after `finish`).
+    pub bytes: u64,
+}
+
+/// Streaming encoder: push frames, take bytes, finish.
+///
+/// ```
+/// use fba_codec::{Encoder, EncoderConfig, decode};
+/// use fba_core::{BapFrame, BapId};
+///
+/// let mut enc = Encoder::new(EncoderConfig { bap_quant: 1, ..Default::default() }).unwrap();
+/// for i in 0..50u32 {
+///     let mut f = BapFrame::new(i);
+///     f.set(BapId::new(39).unwrap(), (i as i32 - 25) * 2000); // right elbow
+///     enc.push_frame(&f).unwrap();
+/// }
+/// let (bytes, report) = enc.finish().unwrap();
+/// assert_eq!(report.intra_planes, 2); // 25 fps: one intra plane per second
+/// let back = decode(&bytes).unwrap();
+/// assert_eq!(back.frames.len(), 50);
+/// ```
+pub struct Encoder {
+    cfg: EncoderConfig,
+    frame_rate: FrameRate,
+    period: usize,
+    w: BitWriter,
+    prev: Option<BapFrame>,
+    buf: Vec<BapFrame>,
+    placement: Placement,
+    pending_skip: u32,
+    report: EncodeReport,
+}
+
+/// One coded BAP within a period.
+struct Track {
+    id: BapId,
+    qstep: i64,
+    /// Target values, one per frame of the period (after wrapping and placement).
+    x: Vec<i64>,
+}
+
+/// A period's plan: levels for every frame.
+struct Plan {
+    bap_quant: u8,
+    tracks: Vec<Track>,
+    intra_levels: Vec<i64>,
+    /// `levels[t-1][i]` for P frame t; `None` when frame t is skipped.
+    p_levels: Vec<Option<Vec<i64>>>,
+    /// Frames of the input period this plan codes (a P overflow cuts it short).
+    len: usize,
+    placement: Option<Placement>,
+    clipped: u64,
+    wrapped: u64,
+    overflow_cut: bool,
+    quant_fallback: bool,
+}
+
+impl Plan {
+    fn fits(&self) -> bool {
+        self.clipped == 0 && !self.overflow_cut
+    }
+}
+
+impl Encoder {
+    /// A new encoder; writes the `fba_object_start_code`.
+    pub fn new(cfg: EncoderConfig) -> Result<Encoder, EncodeError> {
+        if cfg.bap_quant > MAX_BAP_QUANT {
+            return Err(EncodeError::Config(format!(
+                "bap_quant {} is outside 0..=31",
+                cfg.bap_quant
+            )));
+        }
+        let frame_rate = FrameRate::nearest(cfg.frame_rate).ok_or_else(|| {
+            EncodeError::Config(format!(
+                "frame rate {} cannot be coded (1/16 to 255 fps)",
+                cfg.frame_rate
+            ))
+        })?;
+        let period = match cfg.intra_period {
+            Some(0) => return Err(EncodeError::Config("intra period 0".into())),
+            Some(p) => p as usize,
+            None => cfg.frame_rate.ceil().max(1.0) as usize,
+        };
+        let mut w = BitWriter::new();
+        w.write_start_code_aligned(start_code::FBA_OBJECT);
+        Ok(Encoder {
+            cfg,
+            frame_rate,
+            period,
+            w,
+            prev: None,
+            buf: Vec::with_capacity(period),
+            placement: Placement::default(),
+            pending_skip: 0,
+            report: EncodeReport::default(),
+        })
+    }
+
+    /// The frame rate as it is coded.
+    pub fn coded_frame_rate(&self) -> FrameRate {
+        self.frame_rate
+    }
+
+    /// Takes one frame. A BAP absent from it keeps its value from the frames before
+    /// (DECISIONS §4); frames are taken as consecutive, whatever their numbers.
+    pub fn push_frame(&mut self, frame: &BapFrame) -> Result<(), EncodeError> {
+        let mut f = frame.clone();
+        if let Some(mask) = &self.cfg.mask {
+            for id in frame.mask().iter() {
+                if !mask.contains(id) {
+                    f.clear(id);
+                }
+            }
+        }
+        if let Some(p) = &self.prev {
+            f.hold_from(p);
+        }
+        f.number = self.report.frames as u32;
+        self.report.frames += 1;
+        let grows = self
+            .buf
+            .first()
+            .is_some_and(|first| first.mask() != f.mask());
+        if grows || self.buf.len() >= self.period {
+            let period = std::mem::take(&mut self.buf);
+            self.encode_period(&period, false)?;
+        }
+        self.prev = Some(f.clone());
+        self.buf.push(f);
+        Ok(())
+    }
+
+    /// Takes the complete bytes written so far (for live output). The rest follows from later
+    /// calls and from [`finish`](Self::finish).
+    pub fn take_bytes(&mut self) -> Vec<u8> {
+        self.report.bytes += self.w.bit_pos() / 8;
+        self.w.take_complete_bytes()
+    }
+
+    /// Codes what is buffered, writes the end code and returns the remaining bytes with the
+    /// report.
+    pub fn finish(mut self) -> Result<(Vec<u8>, EncodeReport), EncodeError> {
+        let period = std::mem::take(&mut self.buf);
+        self.encode_period(&period, true)?;
+        self.w.next_start_code();
+        self.w.write_start_code_aligned(start_code::END);
+        self.report.bytes += self.w.bit_pos() / 8;
+        Ok((self.w.into_bytes(), self.report))
+    }
+
+    fn encode_period(&mut self, frames: &[BapFrame], is_last: bool) -> Result<(), EncodeError> {
+        let mut rest = frames;
+        while !rest.is_empty() {
+            let plan = self.plan(rest, is_last)?;
+            let n = plan.len;
+            self.write_plan(&plan, &rest[..n], is_last && n == rest.len())?;
+            rest = &rest[n..];
+        }
+        Ok(())
+    }
+
+    /// Chooses quantiser, placement, wrapping and levels for the frames of one period.
+    fn plan(&self, frames: &[BapFrame], is_last: bool) -> Result<Plan, EncodeError> {
+        let plan = self.plan_at(frames, self.cfg.bap_quant, is_last)?;
+        if self.cfg.bap_quant == 0 && !plan.fits() {
+            let mut p1 = self.plan_at(frames, 1, is_last)?;
+            p1.quant_fallback = true;
+            return Ok(p1);
+        }
+        Ok(plan)
+    }
+
+    /// Plans at `q`.
+    fn plan_at(&self, frames: &[BapFrame], q: u8, is_last: bool) -> Result<Plan, EncodeError> {
+        let mask = *frames[0].mask();
+        let lmax = max_level(q);
+        let mut overflow_cut = false;
+        let mut clipped = 0u64;
+        let mut wrapped = 0u64;
+        // Placement: re-base the coded root translations when the intra value is out of reach.
+        let mut placement = self.placement;
+        let mut new_placement = None;
+        let roots: Vec<BapId> = mask
+            .iter()
+            .filter(|b| b.info().axis.is_translation())
+            .collect();
+        let out_of_reach = |p: &Placement| {
+            roots
+                .iter()
+                .any(|&b| quantise(first_value(frames, b) - p.offset(b), qstep(b, q)).abs() > lmax)
+        };
+        if out_of_reach(&placement) {
+            for &b in &roots {
+                let v = first_value(frames, b);
+                placement.set(b, (v as f64 / 1000.0).round() as i64 * 1000);
+            }
+            new_placement = Some(placement);
+        }
+        let mut tracks = Vec::with_capacity(mask.count());
+        for g in &GROUPS {
+            for id in mask.in_group(g) {
+                let off = placement.offset(id);
+                let qs = qstep(id, q);
+                let mut x: Vec<i64> = frames
+                    .iter()
+                    .map(|f| f.value_or_default(id) as i64 - off)
+                    .collect();
+                if quantise(x[0], qs).abs() > lmax && id.is_angle() {
+                    let w = wrap_angle(x[0]);
+                    if w != x[0] {
+                        let delta = w - x[0];
+                        for v in &mut x {
+                            *v += delta;
+                        }
+                        wrapped += 1;
+                    }
+                }
+                tracks.push(Track { id, qstep: qs, x });
+            }
+        }
+        // Intra levels, then the closed loop over the P frames.
+        let mut rec = Vec::with_capacity(tracks.len());
+        let mut intra_levels = Vec::with_capacity(tracks.len());
+        for t in &tracks {
+            let mut l = quantise(t.x[0], t.qstep);
+            if l.abs() > lmax {
+                l = l.clamp(-lmax, lmax);
+                clipped += 1;
+            }
+            intra_levels.push(l);
+            rec.push(dequantise(l, t.qstep));
+        }
+        let mut p_levels = Vec::with_capacity(frames.len().saturating_sub(1));
+        let mut len = frames.len();
+        'frames: for ti in 1..frames.len() {
+            let mut levels = Vec::with_capacity(tracks.len());
+            for (i, t) in tracks.iter().enumerate() {
+                let l = quantise(t.x[ti] - rec[i], t.qstep);
+                if l.abs() > lmax {
+                    // DECISIONS §9: turn this P plane into an intra plane.
+                    len = ti;
+                    overflow_cut = true;
+                    break 'frames;
+                }
+                levels.push(l);
+            }
+            for (i, t) in tracks.iter().enumerate() {
+                rec[i] += dequantise(levels[i], t.qstep);
+                let out = rec[i] + placement.offset(t.id);
+                if i32::try_from(out).is_err() {
+                    return Err(EncodeError::Value {
+                        bap: t.id,
+                        frame: frames[ti].number,
+                    });
+                }
+            }
+            let final_frame = is_last && ti == frames.len() - 1;
+            let skip = self.cfg.skip_unchanged && !final_frame && levels.iter().all(|&l| l == 0);
+            p_levels.push(if skip { None } else { Some(levels) });
+        }
+        for t in &mut tracks {
+            t.x.truncate(len);
+        }
+        Ok(Plan {
+            bap_quant: q,
+            tracks,
+            intra_levels,
+            p_levels,
+            len,
+            placement: new_placement,
+            clipped,
+            wrapped,
+            overflow_cut,
+            quant_fallback: false,
+        })
+    }
+
+    fn write_plan(
+        &mut self,
+        plan: &Plan,
+        frames: &[BapFrame],
+        is_last: bool,
+    ) -> Result<(), EncodeError> {
+        let q = plan.bap_quant;
+        self.report.clipped += plan.clipped;
+        self.report.wrapped += plan.wrapped;
+        self.report.overflow_intra += plan.overflow_cut as u64;
+        self.report.quant_fallbacks += plan.quant_fallback as u64;
+        // Ranges from the data (DECISIONS §5, §9 *Ranges*: the smallest v covering it).
+        let mut i_max: Box<RangeSet> = Box::new([0; fba_core::NUM_BAPS]);
+        let mut i_min = i_max.clone();
+        let mut p_max = i_max.clone();
+        let mut p_min = i_max.clone();
+        let mut bounds = Vec::with_capacity(plan.tracks.len());
+        for (i, t) in plan.tracks.iter().enumerate() {
+            let l = plan.intra_levels[i];
+            let (mut lo, mut hi) = (0i64, 0i64);
+            for levels in plan.p_levels.iter().flatten() {
+                lo = lo.min(levels[i]);
+                hi = hi.max(levels[i]);
+            }
+            let v = |need: i64| range_v_for(need, q).expect("levels are within max_level") as u8;
+            let s = t.id.slot();
+            i_max[s] = v(l.max(0));
+            i_min[s] = v((-l).max(0));
+            p_max[s] = v(hi);
+            p_min[s] = v(-lo);
+            let b = |vv: u8| crate::quant::range_bound(vv as u32, q);
+            bounds.push((-b(i_min[s]), b(i_max[s]), -b(p_min[s]), b(p_max[s])));
+        }
+        let mask = *frames[0].mask();
+        let header = IntraBapHeader {
+            bap_quant: q,
+            mask,
+            suggested_gender: false,
+            coding_type: 0,
+            ranges: [Some(i_max), Some(i_min), Some(p_max), Some(p_min)],
+        };
+        // Placement record, then the plane start code (DECISIONS §1b, §6).
+        if let Some(p) = plan.placement {
+            self.w.next_start_code();
+            self.w.write_start_code_aligned(start_code::USER_DATA);
+            self.w.write_bytes_aligned(&p.to_payload());
+            self.w
+                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
+            self.placement = p;
+            self.report.placements += 1;
+        } else if self.cfg.plane_start_codes {
+            self.w.next_start_code();
+            self.w
+                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
+        }
+        let ph = PlaneHeader {
+            is_intra: true,
+            frame_rate: Some(self.frame_rate),
+            time_code: None,
+            skip_frames: self.pending_skip,
+        };
+        ph.write(&mut self.w);
+        self.pending_skip = 0;
+        header.write(&mut self.w);
+        let mut enc = ArithEncoder::new();
+        for (i, &(lo, hi, _, _)) in bounds.iter().enumerate() {
+            let n = (hi - lo + 1) as u32;
+            enc.encode(
+                &mut self.w,
+                &UniformModel::new(n),
+                (plan.intra_levels[i] - lo) as usize,
+            );
+        }
+        enc.flush(&mut self.w);
+        if enc.trailing_zero_run() >= 21 {
+            self.report.rewind_hazards += 1;
+        }
+        self.report.planes += 1;
+        self.report.intra_planes += 1;
+        // P planes with adaptive models (DECISIONS §9 *Models*).
+        let mut models: Vec<AdaptiveModel> = bounds
+            .iter()
+            .map(|&(_, _, lo, hi)| AdaptiveModel::new((hi - lo + 1) as u32))
+            .collect();
+        let last_written = plan.p_levels.iter().rposition(Option::is_some);
+        for (k, levels) in plan.p_levels.iter().enumerate() {
+            let Some(levels) = levels else {
+                self.pending_skip += 1;
+                self.report.skipped_frames += 1;
+                continue;
+            };
+            let start = self.w.bit_pos();
+            let ph = PlaneHeader {
+                is_intra: false,
+                frame_rate: None,
+                time_code: None,
+                skip_frames: self.pending_skip,
+            };
+            let last_of_period = Some(k) == last_written;
+            let checkpoint = (self.w.bit_pos(), self.pending_skip);
+            ph.write(&mut self.w);
+            let mut enc = ArithEncoder::new();
+            for (i, m) in models.iter().enumerate() {
+                enc.encode(&mut self.w, m, (levels[i] - bounds[i].2) as usize);
+            }
+            enc.flush(&mut self.w);
+            let end = self.w.bit_pos();
+            // DECISIONS §9: a P plane inside one byte before a start code reads as stuffing to a
+            // literal reader. A start code follows the last plane of a period (conservatively:
+            // the next intra plane may need one for a placement record; the end code needs one).
+            let hazard = last_of_period && start % 8 != 0 && end < (start / 8 + 1) * 8;
+            if hazard {
+                self.w.truncate(checkpoint.0);
+                self.pending_skip = checkpoint.1;
+                self.report.stuffing_guard_intra += 1;
+                let frame_idx = k + 1;
+                let single = [frames[frame_idx].clone()];
+                let sub = self.plan(&single, is_last)?;
+                return self.write_plan(&sub, &single, is_last);
+            }
+            if enc.trailing_zero_run() >= 21 {
+                self.report.rewind_hazards += 1;
+            }
+            for (i, m) in models.iter_mut().enumerate() {
+                m.update((levels[i] - bounds[i].2) as usize);
+            }
+            self.pending_skip = 0;
+            self.report.planes += 1;
+        }
+        Ok(())
+    }
+}
+
+fn first_value(frames: &[BapFrame], b: BapId) -> i64 {
+    frames[0].value_or_default(b) as i64
+}
+
+/// Encodes a whole sequence of frames.
+pub fn encode(
+    frames: &[BapFrame],
+    cfg: &EncoderConfig,
+) -> Result<(Vec<u8>, EncodeReport), EncodeError> {
+    let mut enc = Encoder::new(cfg.clone())?;
+    for f in frames {
+        enc.push_frame(f)?;
+    }
+    enc.finish()
+}
