@@ -2,7 +2,7 @@
 //! its `.decoded.bap` (DECISIONS; vectors/README.md). Also fed byte by byte.
 //! Skips, with a printed reason, when the shared spec is not beside the checkout.
 
-use fba_codec::{Decoded, StreamingDecoder, decode};
+use fba_codec::{Decoded, EncoderConfig, StreamingDecoder, decode, encode};
 use fba_core::BapFrame;
 use std::path::PathBuf;
 
@@ -82,5 +82,36 @@ fn every_vector_decodes_byte_by_byte() {
         }
         dec.finish().unwrap();
         compare(name, &got, &expected(name).0);
+    }
+}
+
+/// Not required by the vectors (ranges, intra placement and skipping are encoder choices), but a
+/// strong check of the writer: with each vector's options, fba's encoder writes the same bytes.
+#[test]
+fn encoder_reproduces_every_vector_with_its_options() {
+    let Some(names) = vectors() else { return };
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir().join("index.json")).unwrap()).unwrap();
+    for name in &names {
+        let entry = index
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name.as_str())
+            .expect("vector in index.json");
+        let opts = &entry["options"];
+        let text = std::fs::read_to_string(dir().join(format!("{name}.bap"))).unwrap();
+        let input = fba_formats::read_bap(&text).unwrap();
+        let cfg = EncoderConfig {
+            bap_quant: opts["bap_quant"].as_u64().unwrap_or(1) as u8,
+            intra_period: opts["intra_period"].as_u64().map(|p| p as u32),
+            frame_rate: input.frame_rate,
+            plane_start_codes: opts["plane_start_codes"].as_bool().unwrap_or(true),
+            skip_unchanged: opts["use_skip"].as_bool().unwrap_or(false),
+            mask: None,
+        };
+        let (ours, _) = encode(&input.frames, &cfg).unwrap();
+        let theirs = std::fs::read(dir().join(format!("{name}.fba"))).unwrap();
+        assert_eq!(ours, theirs, "{name}: fba's bytes differ from the vector's");
     }
 }

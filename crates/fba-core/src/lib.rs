@@ -27,6 +27,7 @@
 pub mod bap;
 mod bap_table;
 pub mod bits;
+pub mod demo;
 pub mod frame;
 pub mod group;
 
