@@ -1,1 +1,273 @@
-fn main() {}
+//! Codec speed and decoder state (issue 2; EVALUATION.md *Speed*).
+//!
+//! The built-in demo motion (`fba_core::demo`), 10 s at 25 fps (250 frames), for the full body
+//! (186 BAPs) and the 66-BAP subset (about a 22-joint capture skeleton), encoded with the default
+//! [`EncoderConfig`] (`bap_quant` 2, one intra plane per second) unless a variant says otherwise.
+//!
+//! * `decode/*`: [`StreamingDecoder`] fed the whole stream at once, looping on `update` until
+//!   [`Decoded::End`], reading each frame by reference (no clone). Throughput is in frames.
+//! * `decode_pull/*`: the pull [`Decoder`] over a byte slice (8 KiB reads), frames by reference.
+//! * `raw_f32/*`: the baseline, measured in the same run: the same frames read from a raw
+//!   little-endian `f32` buffer (one float per animated BAP per frame) into a [`BapFrame`] with
+//!   `set`, i.e. the cost of just filling the output frames.
+//! * `encode/*`: [`encode`] of the 250 frames; `raw_f32_write/*` is its baseline (frames to raw
+//!   floats).
+//!
+//! Before the benchmarks, `main` prints the stream sizes and the decoder state per stream.
+//!
+//! Run: `cargo bench -p fba-codec --bench codec -- --warm-up-time 1 --measurement-time 3`.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
+use fba_codec::{Decoded, Decoder, EncoderConfig, IntraInfo, StreamingDecoder, encode};
+use fba_core::BapFrame;
+use fba_core::demo::{DemoBody, demo_motion};
+use std::hint::black_box;
+
+/// Frames of every clip: 10 s at 25 fps.
+const FRAMES: u32 = 250;
+/// Frame rate of the clips.
+const FPS: f64 = 25.0;
+
+/// One benchmark input: a body, a quantiser, its frames and its stream.
+struct Clip {
+    name: &'static str,
+    body: DemoBody,
+    bap_quant: u8,
+    frames: Vec<BapFrame>,
+    bytes: Vec<u8>,
+    raw: Vec<u8>,
+}
+
+impl Clip {
+    fn new(name: &'static str, body: DemoBody, bap_quant: u8) -> Clip {
+        let frames = demo_motion(body, FRAMES, FPS);
+        let bytes = encode(&frames, &config(bap_quant)).expect("demo encodes").0;
+        let raw = raw_f32_write(&frames, body);
+        Clip {
+            name,
+            body,
+            bap_quant,
+            frames,
+            bytes,
+            raw,
+        }
+    }
+
+    fn label(&self) -> String {
+        format!("{}/q{}", self.name, self.bap_quant)
+    }
+}
+
+fn config(bap_quant: u8) -> EncoderConfig {
+    EncoderConfig {
+        bap_quant,
+        frame_rate: FPS,
+        ..Default::default()
+    }
+}
+
+fn clips() -> Vec<Clip> {
+    vec![
+        Clip::new("full186", DemoBody::Full, 2),
+        Clip::new("subset66", DemoBody::Subset66, 2),
+        Clip::new("subset66", DemoBody::Subset66, 1),
+        Clip::new("subset66", DemoBody::Subset66, 8),
+    ]
+}
+
+/// Decodes the whole stream with the push decoder fed the whole slice; returns the frames seen
+/// and calls `each` after every frame.
+fn decode_stream(bytes: &[u8], mut each: impl FnMut(&StreamingDecoder)) -> u32 {
+    let mut dec = StreamingDecoder::new();
+    let mut rest = bytes;
+    let mut frames = 0;
+    loop {
+        let (used, ev) = dec.update(rest).expect("demo stream decodes");
+        rest = &rest[used..];
+        match ev {
+            Decoded::Frame(_) => {
+                black_box(dec.frame());
+                frames += 1;
+                each(&dec);
+            }
+            Decoded::End => break,
+            Decoded::NeedMoreData => assert!(!rest.is_empty(), "stream ended without end code"),
+        }
+    }
+    frames
+}
+
+/// Decodes with the pull decoder over the slice, frames by reference.
+fn decode_pull(bytes: &[u8]) -> u32 {
+    let mut dec = Decoder::new(bytes);
+    let mut frames = 0;
+    while dec
+        .next_frame_info()
+        .expect("demo stream decodes")
+        .is_some()
+    {
+        black_box(dec.frame());
+        frames += 1;
+    }
+    frames
+}
+
+/// The raw baseline's stream: one little-endian `f32` per animated BAP per frame, in index order.
+fn raw_f32_write(frames: &[BapFrame], body: DemoBody) -> Vec<u8> {
+    let ids: Vec<_> = body.mask().iter().collect();
+    let mut out = Vec::with_capacity(frames.len() * ids.len() * 4);
+    for f in frames {
+        for &id in &ids {
+            out.extend_from_slice(&(f.value_or_default(id) as f32).to_le_bytes());
+        }
+    }
+    out
+}
+
+/// The raw baseline's decoder: floats back into one reused [`BapFrame`], read by reference.
+fn raw_f32_read(raw: &[u8], body: DemoBody) -> u32 {
+    let ids: Vec<_> = body.mask().iter().collect();
+    let mut frame = BapFrame::new(0);
+    let mut frames = 0;
+    for chunk in raw.chunks_exact(4 * ids.len()) {
+        for (&id, v) in ids.iter().zip(chunk.chunks_exact(4)) {
+            let v = f32::from_le_bytes([v[0], v[1], v[2], v[3]]);
+            frame.set(id, v.round() as i32);
+        }
+        frame.number = frames;
+        black_box(&frame);
+        frames += 1;
+    }
+    frames
+}
+
+/// Heap bytes of the last intra plane's parameters (the ranges table), which
+/// [`StreamingDecoder::state_bytes`] does not count.
+fn intra_info_bytes(info: Option<&IntraInfo>) -> usize {
+    info.map_or(0, |i| {
+        i.ranges.capacity() * std::mem::size_of_val(&i.ranges[0])
+    })
+}
+
+/// Prints stream sizes and decoder state per stream (not timed).
+fn report() {
+    println!("== fba-codec bench: streams and decoder state ==");
+    println!(
+        "size_of::<StreamingDecoder>() = {} B (includes the output BapFrame)",
+        std::mem::size_of::<StreamingDecoder>()
+    );
+    println!(
+        "size_of::<BapFrame>()         = {} B",
+        std::mem::size_of::<BapFrame>()
+    );
+    println!(
+        "{:<14} {:>5} {:>7} {:>10} {:>8} {:>12} {:>11} {:>12} {:>11}",
+        "clip",
+        "baps",
+        "bytes",
+        "bytes/frm",
+        "kbps",
+        "state_bytes",
+        "intra_info",
+        "total_state",
+        "input_buf"
+    );
+    for c in clips() {
+        let n = c.body.mask().count();
+        let mut max_state = 0usize;
+        let mut max_info = 0usize;
+        let frames = decode_stream(&c.bytes, |d| {
+            max_state = max_state.max(d.state_bytes());
+            max_info = max_info.max(intra_info_bytes(d.intra_info()));
+        });
+        assert_eq!(frames, FRAMES);
+        let secs = frames as f64 / FPS;
+        let total = std::mem::size_of::<StreamingDecoder>() + max_state + max_info;
+        println!(
+            "{:<14} {:>5} {:>7} {:>10.1} {:>8.2} {:>12} {:>11} {:>12} {:>11}",
+            c.label(),
+            n,
+            c.bytes.len(),
+            c.bytes.len() as f64 / frames as f64,
+            8.0 * c.bytes.len() as f64 / secs / 1000.0,
+            max_state,
+            max_info,
+            total,
+            c.bytes.len()
+        );
+    }
+    println!(
+        "state_bytes: max over the stream of StreamingDecoder::state_bytes(), sampled after \
+         every frame; intra_info: IntraInfo::ranges heap; total_state = size_of + both; \
+         input_buf: the whole stream, buffered when fed in one slice"
+    );
+    for c in clips().iter().take(2) {
+        println!(
+            "raw f32 baseline {}: {} B ({:.1} B/frame, {:.2} kbps)",
+            c.label(),
+            c.raw.len(),
+            c.raw.len() as f64 / FRAMES as f64,
+            8.0 * c.raw.len() as f64 / (FRAMES as f64 / FPS) / 1000.0
+        );
+    }
+    println!();
+}
+
+fn bench_decode(c: &mut Criterion) {
+    let clips = clips();
+    let mut g = c.benchmark_group("decode");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in &clips {
+        g.bench_with_input(BenchmarkId::from_parameter(clip.label()), clip, |b, c| {
+            b.iter(|| decode_stream(black_box(&c.bytes), |_| {}))
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("decode_pull");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    let clip = &clips[1];
+    g.bench_with_input(BenchmarkId::from_parameter(clip.label()), clip, |b, c| {
+        b.iter(|| decode_pull(black_box(&c.bytes)))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("raw_f32");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in clips.iter().take(2) {
+        g.bench_with_input(BenchmarkId::from_parameter(clip.name), clip, |b, c| {
+            b.iter(|| raw_f32_read(black_box(&c.raw), c.body))
+        });
+    }
+    g.finish();
+}
+
+fn bench_encode(c: &mut Criterion) {
+    let clips = clips();
+    let mut g = c.benchmark_group("encode");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in &clips {
+        g.bench_with_input(BenchmarkId::from_parameter(clip.label()), clip, |b, c| {
+            let cfg = config(c.bap_quant);
+            b.iter(|| encode(black_box(&c.frames), &cfg).expect("demo encodes"))
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("raw_f32_write");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in clips.iter().take(2) {
+        g.bench_with_input(BenchmarkId::from_parameter(clip.name), clip, |b, c| {
+            b.iter(|| raw_f32_write(black_box(&c.frames), c.body))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_decode, bench_encode);
+
+fn main() {
+    report();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
