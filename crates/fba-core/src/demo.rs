@@ -82,7 +82,7 @@ pub fn demo_motion(body: DemoBody, frames: u32, fps: f64) -> Vec<BapFrame> {
                         let amp = if big { 60_000.0 } else { 15_000.0 } * (0.4 + 0.6 * hash(i, 1));
                         let f1 = 0.3 + 0.9 * hash(i, 2);
                         let f2 = 1.1 + 1.5 * hash(i, 3);
-                        let ph = 6.283 * hash(i, 4);
+                        let ph = std::f64::consts::TAU * hash(i, 4);
                         let w = 2.0 * std::f64::consts::PI;
                         amp * (w * f1 * t + ph).sin() + 0.25 * amp * (w * f2 * t + 2.0 * ph).sin()
                     }
