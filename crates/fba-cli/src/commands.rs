@@ -13,6 +13,19 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
 use std::path::Path;
 
+/// `println!` that ends the program quietly when stdout is closed (`fba inspect x | head`).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($t)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            return Err(anyhow::Error::new(e).context("cannot write to standard output"));
+        }
+    }};
+}
+
 /// Quantisers shown by `fba demo`.
 const DEMO_QUANTS: [u8; 9] = [1, 2, 4, 8, 12, 16, 20, 25, 31];
 
@@ -72,11 +85,11 @@ pub fn demo(seconds: f64, fps: f64, subset: bool) -> Result<()> {
     let n = (seconds * fps).round().max(1.0) as u32;
     let frames = demo_motion(body, n, fps);
     let bafs = body.mask().count();
-    println!(
+    say!(
         "fba demo: built-in full-body motion, {n} frames at {fps} fps ({seconds} s), {bafs} BAPs animated"
     );
-    println!("predictive mode, adaptive arithmetic coding, one intra plane per second\n");
-    println!(
+    say!("predictive mode, adaptive arithmetic coding, one intra plane per second\n");
+    say!(
         "{:>5} {:>8} {:>10} {:>8} {:>14} {:>12}",
         "quant", "bytes", "bits/frame", "kbps", "max err (deg)", "max err (mm)"
     );
@@ -90,7 +103,7 @@ pub fn demo(seconds: f64, fps: f64, subset: bool) -> Result<()> {
         let back = decode_bytes(&bytes)?;
         let (ang, mm) = max_errors(&frames, &back.frames);
         let bits = 8.0 * bytes.len() as f64;
-        println!(
+        say!(
             "{:>5} {:>8} {:>10.1} {:>8.2} {:>14.3} {:>12.1}",
             q,
             bytes.len(),
@@ -100,7 +113,7 @@ pub fn demo(seconds: f64, fps: f64, subset: bool) -> Result<()> {
             mm
         );
     }
-    println!(
+    say!(
         "\nraw 32-bit floats would take {} bits/frame ({:.1} kbps)",
         32 * bafs,
         32.0 * bafs as f64 * fps / 1000.0
@@ -173,7 +186,7 @@ pub fn encode(
         .last()
         .map(|f| f.mask().count())
         .unwrap_or(0);
-    println!(
+    say!(
         "{} -> {}: {} frames at {} fps, {} BAPs, quant {}, {} bytes, {:.1} bits/frame, {:.2} kbps, {} planes ({} intra, {} skipped frames)",
         input.display(),
         output.display(),
@@ -233,7 +246,7 @@ pub fn decode(input: &Path, output: &Path, greta: bool, name: Option<String>) ->
     )
     .with_context(|| output.display().to_string())?;
     write_file(output, text.as_bytes())?;
-    println!(
+    say!(
         "{} -> {}: {} frames at {} fps",
         input.display(),
         output.display(),
@@ -304,19 +317,19 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
             "groups": groups.iter().map(|(n, name, ids)| json!({"group": n, "name": name, "baps": ids})).collect::<Vec<_>>(),
             "ranges": intra.map(|i| i.ranges.iter().map(|(id, r)| json!({"bap": id.index(), "name": id.info().name, "i_min": r[0], "i_max": r[1], "p_min": r[2], "p_max": r[3]})).collect::<Vec<_>>()),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        say!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!(
+    say!(
         "{}: MPEG-4 FBA elementary stream, BAPs, predictive mode",
         input.display()
     );
-    println!("  bytes            {}", bytes.len());
+    say!("  bytes            {}", bytes.len());
     match (fps, duration) {
-        (Some(f), Some(d)) => println!("  frames           {frames} at {f:.3} fps ({d:.2} s)"),
-        _ => println!("  frames           {frames} (no frame rate sent)"),
+        (Some(f), Some(d)) => say!("  frames           {frames} at {f:.3} fps ({d:.2} s)"),
+        _ => say!("  frames           {frames} (no frame rate sent)"),
     }
-    println!(
+    say!(
         "  planes           {} ({} intra, {} P), {} skipped frames, {} plane start codes, {} placement records",
         stats.planes,
         stats.intra_planes,
@@ -326,16 +339,16 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
         stats.placements
     );
     if frames > 0 {
-        println!("  bits/frame       {:.1}", bits / frames as f64);
+        say!("  bits/frame       {:.1}", bits / frames as f64);
     }
     if let Some(k) = kbps {
-        println!("  kbps             {k:.2}");
+        say!("  kbps             {k:.2}");
     }
-    println!(
+    say!(
         "  intra/P bits     {intra_bits} / {}",
         plane_bits - intra_bits
     );
-    println!(
+    say!(
         "  bap_quant        {}",
         quants
             .iter()
@@ -343,9 +356,9 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!("  latency          one frame (predictive mode)");
+    say!("  latency          one frame (predictive mode)");
     if let Some(i) = intra {
-        println!(
+        say!(
             "  coded BAPs       {} (last intra plane), per group:",
             i.mask.count()
         );
@@ -355,11 +368,11 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
                 .map(|b| b.to_string())
                 .collect::<Vec<_>>()
                 .join(" ");
-            println!("    {n:>2} {name:<20} {:>2}: {list}", ids.len());
+            say!("    {n:>2} {name:<20} {:>2}: {list}", ids.len());
         }
-        println!("  ranges (levels, last intra plane): BAP name i_min..i_max p_min..p_max");
+        say!("  ranges (levels, last intra plane): BAP name i_min..i_max p_min..p_max");
         for (id, r) in &i.ranges {
-            println!(
+            say!(
                 "    {:>3} {:<28} {:>6}..{:<6} {:>6}..{:<6}",
                 id.index(),
                 id.info().name,

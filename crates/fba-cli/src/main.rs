@@ -13,8 +13,9 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "fba", version, about, long_about = None)]
 struct Cli {
+    /// What to do; without one, `fba` runs `demo`.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -103,7 +104,8 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::Demo { seconds: 10.0, fps: 25.0, subset: false });
+    match command {
         Command::Demo {
             seconds,
             fps,
