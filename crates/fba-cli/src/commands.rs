@@ -91,7 +91,12 @@ pub fn demo(seconds: f64, fps: f64, subset: bool) -> Result<()> {
     say!("predictive mode, adaptive arithmetic coding, one intra plane per second\n");
     say!(
         "{:>5} {:>8} {:>10} {:>8} {:>14} {:>12}",
-        "quant", "bytes", "bits/frame", "kbps", "max err (deg)", "max err (mm)"
+        "quant",
+        "bytes",
+        "bits/frame",
+        "kbps",
+        "max err (deg)",
+        "max err (mm)"
     );
     for q in DEMO_QUANTS {
         let cfg = EncoderConfig {

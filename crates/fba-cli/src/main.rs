@@ -104,7 +104,11 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
-    let command = cli.command.unwrap_or(Command::Demo { seconds: 10.0, fps: 25.0, subset: false });
+    let command = cli.command.unwrap_or(Command::Demo {
+        seconds: 10.0,
+        fps: 25.0,
+        subset: false,
+    });
     match command {
         Command::Demo {
             seconds,
