@@ -86,13 +86,20 @@ mod tests {
 
     #[test]
     fn decision_1_reach() {
-        // DECISIONS §1: with step 170 every rotation reaches ±π (within 0.8 % where integer
-        // division trims the range).
+        // DECISIONS §1: with step 170 every rotation reaches ±π, except at the six quantisers
+        // where integer division trims the range (at most 0.81 % short, at bap_quant 26).
+        // A value quantises to at most max_level when it is below (max_level + ½)·qstep.
         let elbow = BapId::new(38).unwrap();
+        let mut short = Vec::new();
         for q in 1..=31u8 {
-            let reach = max_level(q) * qstep(elbow, q);
-            assert!(reach as f64 >= 314_159.0 * 0.992, "q {q}: {reach}");
+            let qs = qstep(elbow, q);
+            let reach = max_level(q) * qs + qs / 2;
+            assert!(reach as f64 >= 314_159.0 * 0.99, "q {q}: {reach}");
+            if reach < 314_159 {
+                short.push(q);
+            }
         }
+        assert_eq!(short, [18, 21, 22, 24, 26, 31]);
         assert_eq!(max_level(1), 1860);
         assert_eq!(max_level(0), 1860);
         assert_eq!(range_v_for(0, 1), Some(0));
