@@ -85,6 +85,9 @@ pub struct EncodeReport {
     /// Short P planes recoded as intra planes so that literal readers do not take them for
     /// stuffing (DECISIONS §9).
     pub stuffing_guard_intra: u64,
+    /// P planes recoded as intra planes because their bits would read as a start code
+    /// (DECISIONS §9 *Start-code alignment*).
+    pub start_code_guard_intra: u64,
     /// Segments ending in 21 zeros (a literal 14-bit rewind could misread what follows).
     pub rewind_hazards: u64,
     /// Bytes of the stream (after `finish`).
@@ -471,18 +474,24 @@ impl Encoder {
             }
             enc.flush(&mut self.w);
             let end = self.w.bit_pos();
-            // DECISIONS §9: a P plane inside one byte before a start code reads as stuffing to a
-            // literal reader. A start code follows the last plane of a period (conservatively:
-            // the next intra plane may need one for a placement record; the end code needs one).
-            let hazard = last_of_period && start % 8 != 0 && end < (start / 8 + 1) * 8;
-            if hazard {
+            // DECISIONS §9 *Start-code alignment*, two hazards, both cured by coding this frame
+            // as an intra plane (which starts with `1` or a real start code) and the rest of the
+            // period after it as a new period:
+            // 1. a literal reader takes a P plane that lies inside one byte before a start code
+            //    for stuffing (a start code follows the last plane of a period, conservatively);
+            // 2. a P plane whose first bits are `next_start_code()` stuffing followed by an
+            //    emulated 0x000001 prefix reads as a start code to fba's own reader.
+            let literal = last_of_period && start % 8 != 0 && end < (start / 8 + 1) * 8;
+            let emulated = emulates_start_code(&self.w, start);
+            if literal || emulated {
                 self.w.truncate(checkpoint.0);
                 self.pending_skip = checkpoint.1;
-                self.report.stuffing_guard_intra += 1;
-                let frame_idx = k + 1;
-                let single = [frames[frame_idx].clone()];
-                let sub = self.plan(&single, is_last)?;
-                return self.write_plan(&sub, &single, is_last);
+                if literal {
+                    self.report.stuffing_guard_intra += 1;
+                } else {
+                    self.report.start_code_guard_intra += 1;
+                }
+                return self.encode_period(&frames[k + 1..], is_last);
             }
             if enc.trailing_zero_run() >= 21 {
                 self.report.rewind_hazards += 1;
@@ -495,6 +504,36 @@ impl Encoder {
         }
         Ok(())
     }
+}
+
+/// True when the plane written from bit `start` to the writer's end would be taken for a start
+/// code by [`start_code::probe`], whatever follows it. What fba writes after a plane begins with
+/// `1` (an intra plane without start code) or `01` (a P plane header, `next_start_code()`
+/// stuffing or 0x7F), so both continuations are tried.
+fn emulates_start_code(w: &BitWriter, start: u64) -> bool {
+    let bytes = w.as_bytes();
+    let first = (start / 8) as usize;
+    let end = w.bit_pos();
+    // Only the first 5 bytes from the plane's start can form stuffing plus a prefix.
+    let stop = end.min(8 * first as u64 + 64);
+    ["1", "01"].iter().any(|suffix| {
+        let mut t = BitWriter::new();
+        for i in 8 * first as u64..stop {
+            t.write_bit(bytes[(i / 8) as usize] & (0x80 >> (i % 8)) != 0);
+        }
+        if stop == end {
+            for c in suffix.chars() {
+                t.write_bit(c == '1');
+            }
+        }
+        while t.bit_pos() < 8 * 6 {
+            t.write_bit(true);
+        }
+        let data = t.into_bytes();
+        let mut r = fba_core::bits::BitReader::new(&data);
+        r.seek(start % 8);
+        matches!(start_code::probe(&r), Ok(Some(_)))
+    })
 }
 
 fn first_value(frames: &[BapFrame], b: BapId) -> i64 {

@@ -171,3 +171,93 @@ proptest! {
         prop_assert_eq!(decode_chunked(&bytes, &cuts), decode(&bytes).unwrap().frames);
     }
 }
+
+/// Regression (found in review): P planes whose bits read as a start code, and the short-P-plane
+/// guard losing the skipped frames after it. Two seeded searches exercise both guards; every
+/// stream must decode to all its frames, each value within half a step.
+#[test]
+fn start_code_guards_keep_every_frame() {
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut range = move |lo: i64, hi: i64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        lo + (seed % (hi - lo + 1) as u64) as i64
+    };
+    let check = |frames: &[BapFrame], c: &EncoderConfig| -> (u64, u64) {
+        let (bytes, report) = encode(frames, c).unwrap();
+        let back = decode(&bytes).unwrap_or_else(|e| panic!("{e} for {frames:?}"));
+        assert_eq!(back.frames.len(), frames.len(), "frames lost: {frames:?}");
+        for (g, w) in back.frames.iter().zip(frames) {
+            for (id, v) in w.iter() {
+                // Modulo a full turn: values beyond ±π may be wrapped (the same rotation).
+                let e = (g.get(id).unwrap() as f64 - v as f64).abs();
+                let turn = fba_core::bap::FULL_TURN;
+                let err = (e - (e / turn).round() * turn).abs().round() as i64;
+                assert!(
+                    err <= fba_codec::quant::qstep(id, c.bap_quant) / 2,
+                    "{id}: {err}"
+                );
+            }
+        }
+        (report.stuffing_guard_intra, report.start_code_guard_intra)
+    };
+    // A: coarse quantisers and held frames make short P planes and skips after them.
+    let mut literal = 0;
+    for _ in 0..4000 {
+        let q = [31u8, 30, 25, 20][range(0, 3) as usize];
+        let id = BapId::new(range(1, 5) as u16).unwrap();
+        let mut v = range(-20_000, 20_000) as i32;
+        let frames: Vec<BapFrame> = (0..range(3, 14) as u32)
+            .map(|i| {
+                if range(0, 1) == 0 {
+                    v += range(-9000, 9000) as i32;
+                }
+                let mut f = BapFrame::new(i);
+                f.set(id, v);
+                f
+            })
+            .collect();
+        let c = EncoderConfig {
+            bap_quant: q,
+            intra_period: Some(range(2, 6) as u32),
+            skip_unchanged: true,
+            ..cfg(q, 25.0)
+        };
+        literal += check(&frames, &c).0;
+    }
+    // B: the widest P alphabets with the largest jump code as long runs of zeros.
+    let mut emulated = 0;
+    for _ in 0..4000 {
+        let ids: Vec<BapId> = (0..range(1, 4) as u16)
+            .map(|i| BapId::new(38 + i).unwrap())
+            .collect();
+        let mut f = [BapFrame::new(0), BapFrame::new(1), BapFrame::new(2)];
+        for &id in &ids {
+            let a = range(-1860, 1860) * 170;
+            let d = if range(0, 1) == 0 {
+                1860 * 170
+            } else {
+                range(-1860, 1860) * 170
+            };
+            let b = (a + d).clamp(-1860 * 340, 1860 * 340);
+            f[0].set(id, a as i32);
+            f[1].set(id, b as i32);
+            f[2].set(id, b as i32);
+        }
+        emulated += check(
+            &f,
+            &EncoderConfig {
+                bap_quant: 1,
+                intra_period: Some(3),
+                ..cfg(1, 25.0)
+            },
+        )
+        .1;
+    }
+    eprintln!("guards fired: {literal} literal-stuffing planes, {emulated} emulated start codes");
+    assert!(
+        literal > 0 && emulated > 0,
+        "both guards must be exercised ({literal}, {emulated})"
+    );
+}
