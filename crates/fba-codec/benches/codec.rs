@@ -17,10 +17,10 @@
 //!
 //! Run: `cargo bench -p fba-codec --bench codec -- --warm-up-time 1 --measurement-time 3`.
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
-use fba_codec::{Decoded, Decoder, EncoderConfig, IntraInfo, StreamingDecoder, encode};
-use fba_core::BapFrame;
+use criterion::{BenchmarkId, Criterion, Throughput};
+use fba_codec::{Decoded, Decoder, EncoderConfig, FrameInfo, IntraInfo, StreamingDecoder, encode};
 use fba_core::demo::{DemoBody, demo_motion};
+use fba_core::{BapFrame, BapId};
 use std::hint::black_box;
 
 /// Frames of every clip: 10 s at 25 fps.
@@ -31,8 +31,8 @@ const FPS: f64 = 25.0;
 /// One benchmark input: a body, a quantiser, its frames and its stream.
 struct Clip {
     name: &'static str,
-    body: DemoBody,
     bap_quant: u8,
+    ids: Vec<BapId>,
     frames: Vec<BapFrame>,
     bytes: Vec<u8>,
     raw: Vec<u8>,
@@ -42,11 +42,12 @@ impl Clip {
     fn new(name: &'static str, body: DemoBody, bap_quant: u8) -> Clip {
         let frames = demo_motion(body, FRAMES, FPS);
         let bytes = encode(&frames, &config(bap_quant)).expect("demo encodes").0;
-        let raw = raw_f32_write(&frames, body);
+        let ids: Vec<BapId> = body.mask().iter().collect();
+        let raw = raw_f32_write(&frames, &ids);
         Clip {
             name,
-            body,
             bap_quant,
+            ids,
             frames,
             bytes,
             raw,
@@ -77,7 +78,7 @@ fn clips() -> Vec<Clip> {
 
 /// Decodes the whole stream with the push decoder fed the whole slice; returns the frames seen
 /// and calls `each` after every frame.
-fn decode_stream(bytes: &[u8], mut each: impl FnMut(&StreamingDecoder)) -> u32 {
+fn decode_stream(bytes: &[u8], mut each: impl FnMut(&StreamingDecoder, &FrameInfo)) -> u32 {
     let mut dec = StreamingDecoder::new();
     let mut rest = bytes;
     let mut frames = 0;
@@ -85,10 +86,10 @@ fn decode_stream(bytes: &[u8], mut each: impl FnMut(&StreamingDecoder)) -> u32 {
         let (used, ev) = dec.update(rest).expect("demo stream decodes");
         rest = &rest[used..];
         match ev {
-            Decoded::Frame(_) => {
+            Decoded::Frame(info) => {
                 black_box(dec.frame());
                 frames += 1;
-                each(&dec);
+                each(&dec, &info);
             }
             Decoded::End => break,
             Decoded::NeedMoreData => assert!(!rest.is_empty(), "stream ended without end code"),
@@ -113,11 +114,10 @@ fn decode_pull(bytes: &[u8]) -> u32 {
 }
 
 /// The raw baseline's stream: one little-endian `f32` per animated BAP per frame, in index order.
-fn raw_f32_write(frames: &[BapFrame], body: DemoBody) -> Vec<u8> {
-    let ids: Vec<_> = body.mask().iter().collect();
+fn raw_f32_write(frames: &[BapFrame], ids: &[BapId]) -> Vec<u8> {
     let mut out = Vec::with_capacity(frames.len() * ids.len() * 4);
     for f in frames {
-        for &id in &ids {
+        for &id in ids {
             out.extend_from_slice(&(f.value_or_default(id) as f32).to_le_bytes());
         }
     }
@@ -125,8 +125,7 @@ fn raw_f32_write(frames: &[BapFrame], body: DemoBody) -> Vec<u8> {
 }
 
 /// The raw baseline's decoder: floats back into one reused [`BapFrame`], read by reference.
-fn raw_f32_read(raw: &[u8], body: DemoBody) -> u32 {
-    let ids: Vec<_> = body.mask().iter().collect();
+fn raw_f32_read(raw: &[u8], ids: &[BapId]) -> u32 {
     let mut frame = BapFrame::new(0);
     let mut frames = 0;
     for chunk in raw.chunks_exact(4 * ids.len()) {
@@ -172,14 +171,23 @@ fn report() {
         "total_state",
         "input_buf"
     );
+    let mut plane_bits = Vec::new();
     for c in clips() {
-        let n = c.body.mask().count();
+        let n = c.ids.len();
         let mut max_state = 0usize;
         let mut max_info = 0usize;
-        let frames = decode_stream(&c.bytes, |d| {
+        // (planes, bits) of intra and of P planes.
+        let mut planes = [(0u64, 0u64); 2];
+        let frames = decode_stream(&c.bytes, |d, info| {
             max_state = max_state.max(d.state_bytes());
             max_info = max_info.max(intra_info_bytes(d.intra_info()));
+            if let Some(p) = info.plane {
+                let e = &mut planes[usize::from(!p.is_intra)];
+                e.0 += 1;
+                e.1 += p.bits;
+            }
         });
+        plane_bits.push((c.label(), planes));
         assert_eq!(frames, FRAMES);
         let secs = frames as f64 / FPS;
         let total = std::mem::size_of::<StreamingDecoder>() + max_state + max_info;
@@ -201,6 +209,13 @@ fn report() {
          every frame; intra_info: IntraInfo::ranges heap; total_state = size_of + both; \
          input_buf: the whole stream, buffered when fed in one slice"
     );
+    for (label, [(ni, bi), (np, bp)]) in plane_bits {
+        println!(
+            "{label}: {ni} intra planes, {:.0} bits each; {np} P planes, {:.0} bits each",
+            bi as f64 / ni.max(1) as f64,
+            bp as f64 / np.max(1) as f64
+        );
+    }
     for c in clips().iter().take(2) {
         println!(
             "raw f32 baseline {}: {} B ({:.1} B/frame, {:.2} kbps)",
@@ -219,7 +234,7 @@ fn bench_decode(c: &mut Criterion) {
     g.throughput(Throughput::Elements(FRAMES as u64));
     for clip in &clips {
         g.bench_with_input(BenchmarkId::from_parameter(clip.label()), clip, |b, c| {
-            b.iter(|| decode_stream(black_box(&c.bytes), |_| {}))
+            b.iter(|| decode_stream(black_box(&c.bytes), |_, _| {}))
         });
     }
     g.finish();
@@ -236,7 +251,7 @@ fn bench_decode(c: &mut Criterion) {
     g.throughput(Throughput::Elements(FRAMES as u64));
     for clip in clips.iter().take(2) {
         g.bench_with_input(BenchmarkId::from_parameter(clip.name), clip, |b, c| {
-            b.iter(|| raw_f32_read(black_box(&c.raw), c.body))
+            b.iter(|| raw_f32_read(black_box(&c.raw), &c.ids))
         });
     }
     g.finish();
@@ -258,16 +273,16 @@ fn bench_encode(c: &mut Criterion) {
     g.throughput(Throughput::Elements(FRAMES as u64));
     for clip in clips.iter().take(2) {
         g.bench_with_input(BenchmarkId::from_parameter(clip.name), clip, |b, c| {
-            b.iter(|| raw_f32_write(black_box(&c.frames), c.body))
+            b.iter(|| raw_f32_write(black_box(&c.frames), &c.ids))
         });
     }
     g.finish();
 }
 
-criterion_group!(benches, bench_decode, bench_encode);
-
 fn main() {
     report();
-    benches();
-    Criterion::default().configure_from_args().final_summary();
+    let mut c = Criterion::default().configure_from_args();
+    bench_decode(&mut c);
+    bench_encode(&mut c);
+    c.final_summary();
 }
