@@ -1,0 +1,124 @@
+//! The error metric of `docs/EVALUATION.md`: virtual vertices in object space.
+//!
+//! Reference and decoded frames are posed on the same body. Each measured joint carries three
+//! virtual vertices 3 cm from its centre along its local X, Y and Z axes; a vertex's error is the
+//! distance between its two positions in object (body root) space. Reported: max, 99th percentile
+//! and mean in cm over all frames and vertices, and the largest BAP angle error in degrees.
+
+use crate::pose::{Pose, forward_kinematics};
+use crate::skeleton::{JointId, Skeleton, joint_of};
+use fba_core::{BapFrame, BapMask, Unit};
+use glam::DVec3;
+
+/// Distance of the virtual vertices from the joint centre (EVALUATION.md: 3 cm).
+pub const SHELL_M: f64 = 0.03;
+
+/// Summary of the errors of a clip or a corpus.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ErrorStats {
+    /// Largest vertex error, cm.
+    pub max_cm: f64,
+    /// 99th percentile of the vertex errors, cm.
+    pub p99_cm: f64,
+    /// Mean vertex error, cm.
+    pub mean_cm: f64,
+    /// Largest BAP angle error, degrees (modulo a full turn).
+    pub max_angle_deg: f64,
+    /// Number of vertex errors measured.
+    pub samples: usize,
+}
+
+/// The joints measured for an animated mask: every joint driven by an animated BAP, and the root.
+pub fn measured_joints(animated: &BapMask) -> Vec<JointId> {
+    let mut js: Vec<JointId> = animated.iter().filter_map(joint_of).collect();
+    js.push(0);
+    js.sort_unstable();
+    js.dedup();
+    js
+}
+
+/// The three virtual vertices of joint `j`, in object space.
+fn vertices(pose: &Pose, j: JointId) -> [DVec3; 3] {
+    let r = pose.rotation[j];
+    let c = pose.position[j];
+    [DVec3::X, DVec3::Y, DVec3::Z].map(|a| pose.to_object(c + r * (a * SHELL_M)))
+}
+
+/// Collects errors frame by frame.
+#[derive(Clone, Debug)]
+pub struct ErrorAccumulator {
+    joints: Vec<JointId>,
+    errors_cm: Vec<f32>,
+    sum_cm: f64,
+    max_angle_deg: f64,
+}
+
+impl ErrorAccumulator {
+    /// Measures the given joints.
+    pub fn new(joints: Vec<JointId>) -> ErrorAccumulator {
+        ErrorAccumulator {
+            joints,
+            errors_cm: Vec::new(),
+            sum_cm: 0.0,
+            max_angle_deg: 0.0,
+        }
+    }
+
+    /// Adds one frame: `reference` and `decoded` posed on `body`.
+    pub fn add(&mut self, body: &Skeleton, reference: &BapFrame, decoded: &BapFrame) {
+        let a = forward_kinematics(body, reference);
+        let b = forward_kinematics(body, decoded);
+        self.add_poses(&a, &b);
+        for (id, v) in reference.iter() {
+            if id.info().unit == Unit::Angle {
+                let d = (decoded.value_or_default(id) as f64 - v as f64) * 1e-5;
+                let d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                self.max_angle_deg = self.max_angle_deg.max(d.abs().to_degrees());
+            }
+        }
+    }
+
+    /// Adds one frame given as two poses of the same body.
+    pub fn add_poses(&mut self, reference: &Pose, decoded: &Pose) {
+        for &j in &self.joints {
+            let va = vertices(reference, j);
+            let vb = vertices(decoded, j);
+            for k in 0..3 {
+                let e = (va[k] - vb[k]).length() * 100.0;
+                self.sum_cm += e;
+                self.errors_cm.push(e as f32);
+            }
+        }
+    }
+
+    /// Merges another accumulator (for corpus totals).
+    pub fn merge(&mut self, other: &ErrorAccumulator) {
+        self.errors_cm.extend_from_slice(&other.errors_cm);
+        self.sum_cm += other.sum_cm;
+        self.max_angle_deg = self.max_angle_deg.max(other.max_angle_deg);
+    }
+
+    /// The summary.
+    pub fn stats(&self) -> ErrorStats {
+        let n = self.errors_cm.len();
+        if n == 0 {
+            return ErrorStats {
+                max_angle_deg: self.max_angle_deg,
+                ..ErrorStats::default()
+            };
+        }
+        let mut v = self.errors_cm.clone();
+        let k = ((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1;
+        let (_, p99, _) = v.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+        let p99 = *p99 as f64;
+        let max = self.errors_cm.iter().copied().fold(0f32, f32::max) as f64;
+        ErrorStats {
+            max_cm: max,
+            p99_cm: p99,
+            mean_cm: self.sum_cm / n as f64,
+            max_angle_deg: self.max_angle_deg,
+            samples: n,
+        }
+    }
+}
