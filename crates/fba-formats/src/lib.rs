@@ -6,6 +6,9 @@
 //!   [`write_bap`] writes version 3.1 (186 mask entries) or 3.2 (296) as DECISIONS §8 says, or
 //!   Greta's 295 entries. Values are 1e-5 rad and mm in every version (DECISIONS §3).
 //!   Face animation (`.fap`, §4.2) is refused with [`BapTextError::FaceNotSupported`].
+//! * [`bvh`]: BVH (Biovision Hierarchy) motion capture, read with [`read_bvh`] into a [`Bvh`]
+//!   (joints in file order, a row-major table of frame values) and written back exactly with
+//!   [`write_bvh`]; forward kinematics on the file's own skeleton in [`bvh::fk`].
 //!
 //! ```
 //! use fba_core::{BapId, frame::hold_absent};
@@ -43,8 +46,13 @@
 #![forbid(unsafe_code)]
 
 pub mod bap_text;
+pub mod bvh;
+pub mod retarget;
 
 pub use bap_text::{
     BapFile, BapTextError, BapVersion, BapWriteError, ReadLimits, WriteOptions, read_bap,
     read_bap_from, read_bap_from_with_limits, read_bap_with_limits, write_bap, write_bap_to,
+};
+pub use bvh::{
+    Bvh, BvhError, BvhLimits, Channel, Joint, read_bvh, read_bvh_from, write_bvh, write_bvh_to,
 };
