@@ -13,7 +13,8 @@
 //!   "version": 1,
 //!   "name": "walk",
 //!   "joints": { "l_knee": [0.104, 0.4867, 0.0308], "l_ankle": [0.1101, 0.0656, -0.0736] },
-//!   "mesh": null
+//!   "mesh": null,
+//!   "source_unit_m": 0.01
 //! }
 //! ```
 //!
@@ -22,6 +23,8 @@
 //! `mesh`, when present, is `{"positions": [[x,y,z],…], "triangles": [[a,b,c],…],
 //! "joints": [[j,j,j,j],…], "weights": [[w,w,w,w],…]}` with joint indices into the H-Anim joint
 //! list (file order of `spec/hanim_joints.csv`), four influences per vertex, weights summing to 1.
+//! `source_unit_m` (optional) is the metres per unit of the BVH the body was built from, used
+//! when writing BVH for it.
 
 use crate::mesh::Mesh;
 use crate::skeleton::{NUM_JOINTS, Skeleton, default_joints, joint_index};
@@ -45,6 +48,9 @@ pub struct Bdp {
     pub centres: BTreeMap<usize, DVec3>,
     /// A skinned mesh; `None`: the generic default body's.
     pub mesh: Option<Mesh>,
+    /// Metres per unit of the motion capture file the body came from (0.01 for centimetres), so
+    /// that BVH written for this body uses the source's units.
+    pub source_unit_m: Option<f64>,
 }
 
 /// Why a BDP file could not be read.
@@ -79,6 +85,8 @@ struct File {
     joints: BTreeMap<String, [f64; 3]>,
     #[serde(default)]
     mesh: Option<Mesh>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source_unit_m: Option<f64>,
 }
 
 impl Bdp {
@@ -97,6 +105,7 @@ impl Bdp {
             name: name.into(),
             centres: (0..NUM_JOINTS).map(|j| (j, skel.centre(j))).collect(),
             mesh: None,
+            source_unit_m: None,
         }
     }
 
@@ -136,6 +145,13 @@ impl Bdp {
             }
             centres.insert(j, DVec3::from_array(c));
         }
+        if let Some(u) = f.source_unit_m
+            && !(u.is_finite() && u > 0.0)
+        {
+            return Err(BdpError::Invalid(format!(
+                "\"source_unit_m\" must be a positive number of metres, not {u}"
+            )));
+        }
         if let Some(m) = &f.mesh {
             m.validate()
                 .map_err(|e| BdpError::Invalid(format!("mesh: {e}")))?;
@@ -144,6 +160,7 @@ impl Bdp {
             name: f.name,
             centres,
             mesh: f.mesh,
+            source_unit_m: f.source_unit_m,
         })
     }
 
@@ -160,6 +177,7 @@ impl Bdp {
                 .map(|(&j, c)| (joints[j].name.to_string(), c.to_array()))
                 .collect(),
             mesh: self.mesh.clone(),
+            source_unit_m: self.source_unit_m,
         };
         serde_json::to_string_pretty(&f).expect("a BDP always serialises") + "\n"
     }

@@ -26,11 +26,14 @@
 
 pub mod axes;
 pub mod bdp;
+pub mod default_body;
 mod hanim_table;
 pub mod mesh;
 pub mod metric;
 pub mod pose;
+pub mod render;
 pub mod skeleton;
+pub mod skin;
 
 pub use bdp::{Bdp, BdpError};
 pub use metric::{ErrorAccumulator, ErrorStats};

@@ -1,16 +1,17 @@
 //! The subcommands. Each reads its inputs, calls the libraries, prints a summary.
 
+use crate::motion::{BvhInput, bdp_path, find_bdp, read_motion, write_bdp, write_motion};
 use anyhow::{Context, Result, bail};
+use fba_body::metric::{ErrorAccumulator, measured_joints};
 use fba_codec::{
     Decoder, EncodeReport, EncoderConfig, decode as decode_bytes, encode as encode_frames,
 };
 use fba_core::demo::{DemoBody, demo_motion};
 use fba_core::frame::hold_absent;
 use fba_core::{BapFrame, GROUPS, Unit};
-use fba_formats::{BapFile, WriteOptions, read_bap_from, write_bap};
 use serde_json::json;
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 /// `println!` that ends the program quietly when stdout is closed (`fba inspect x | head`).
@@ -34,15 +35,6 @@ fn same_file(a: &Path, b: &Path) -> bool {
         (Ok(a), Ok(b)) => a == b,
         _ => false,
     }
-}
-
-fn read_bap_file(path: &Path) -> Result<BapFile> {
-    let f = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let file = read_bap_from(BufReader::new(f)).with_context(|| path.display().to_string())?;
-    for w in &file.warnings {
-        eprintln!("fba: warning: {}: {w}", path.display());
-    }
-    Ok(file)
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -161,6 +153,7 @@ fn report_notes(r: &EncodeReport) -> Vec<String> {
     notes
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn encode(
     input: &Path,
     output: &Path,
@@ -169,12 +162,16 @@ pub fn encode(
     skip: bool,
     starts: bool,
     fps: Option<f64>,
+    bvh: &BvhInput,
 ) -> Result<()> {
     if same_file(input, output) {
         bail!("{}: output would overwrite the input", output.display());
     }
-    let file = read_bap_file(input)?;
-    let frame_rate = fps.unwrap_or(file.frame_rate);
+    let m = read_motion(input, bvh)?;
+    if let Some(r) = &m.retarget {
+        report_retarget(input, r);
+    }
+    let frame_rate = fps.unwrap_or(m.fps);
     let cfg = EncoderConfig {
         bap_quant: quant,
         intra_period,
@@ -184,10 +181,15 @@ pub fn encode(
         mask: None,
     };
     let (bytes, report) =
-        encode_frames(&file.frames, &cfg).with_context(|| input.display().to_string())?;
+        encode_frames(&m.frames, &cfg).with_context(|| input.display().to_string())?;
     write_file(output, &bytes)?;
-    let n = file.frames.len().max(1) as f64;
-    let baps = hold_absent(&file.frames)
+    if let Some(bdp) = &m.bdp {
+        let p = bdp_path(output);
+        write_bdp(&p, bdp)?;
+        say!("body: {}", p.display());
+    }
+    let n = m.frames.len().max(1) as f64;
+    let baps = hold_absent(&m.frames)
         .last()
         .map(|f| f.mask().count())
         .unwrap_or(0);
@@ -195,7 +197,7 @@ pub fn encode(
         "{} -> {}: {} frames at {} fps, {} BAPs, quant {}, {} bytes, {:.1} bits/frame, {:.2} kbps, {} planes ({} intra, {} skipped frames)",
         input.display(),
         output.display(),
-        file.frames.len(),
+        m.frames.len(),
         frame_rate,
         baps,
         quant,
@@ -212,52 +214,145 @@ pub fn encode(
     Ok(())
 }
 
-pub fn decode(input: &Path, output: &Path, greta: bool, name: Option<String>) -> Result<()> {
+fn report_retarget(input: &Path, r: &fba_formats::retarget::RetargetReport) {
+    eprintln!(
+        "fba: {}: {} ({} joints mapped onto H-Anim, {} m per unit{}), largest position error {:.2e} cm",
+        input.display(),
+        r.rig,
+        r.mapped.len(),
+        r.scale,
+        if r.scale_guessed { ", guessed" } else { "" },
+        r.max_position_error_cm
+    );
+    if !r.unmapped_source.is_empty() {
+        eprintln!(
+            "fba: {}: joints without an H-Anim counterpart (reproduced through the joints above them only): {}",
+            input.display(),
+            r.unmapped_source.join(", ")
+        );
+    }
+}
+
+pub fn decode(input: &Path, output: &Path, bdp: Option<&Path>, greta: bool) -> Result<()> {
     if same_file(input, output) {
         bail!("{}: output would overwrite the input", output.display());
     }
-    let f = File::open(input).with_context(|| format!("{}: cannot open", input.display()))?;
-    let mut dec = Decoder::new(BufReader::new(f));
-    let mut frames = Vec::new();
-    while let Some(frame) = dec
-        .next_frame()
-        .with_context(|| input.display().to_string())?
-    {
-        frames.push(frame);
+    let mut m = read_motion(input, &BvhInput::default())?;
+    if bdp.is_some() {
+        m.bdp = find_bdp(input, bdp)?;
     }
-    let fps = match dec.core().frame_rate() {
-        Some(r) => r.fps(),
-        None => {
-            eprintln!(
-                "fba: warning: {}: the stream sends no frame rate; writing {} fps",
-                input.display(),
-                fba_codec::DEFAULT_FRAME_RATE
-            );
-            fba_codec::DEFAULT_FRAME_RATE
-        }
-    };
-    let name = name.unwrap_or_else(|| {
-        output
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "fba".into())
-    });
-    let text = write_bap(
-        &BapFile::new(name, fps, frames),
-        &WriteOptions {
-            greta,
-            version: None,
-        },
-    )
-    .with_context(|| output.display().to_string())?;
-    write_file(output, text.as_bytes())?;
+    let n = m.frames.len();
+    write_motion(output, m.frames, m.fps, m.bdp.as_ref(), greta)?;
     say!(
         "{} -> {}: {} frames at {} fps",
         input.display(),
         output.display(),
-        dec.core().stats().frames,
-        fps
+        n,
+        m.fps
     );
+    Ok(())
+}
+
+pub fn convert(input: &Path, output: &Path, bdp: Option<&Path>, bvh: &BvhInput) -> Result<()> {
+    if same_file(input, output) {
+        bail!("{}: output would overwrite the input", output.display());
+    }
+    let mut m = read_motion(input, bvh)?;
+    if let Some(r) = &m.retarget {
+        report_retarget(input, r);
+    }
+    if m.bdp.is_none() || bdp.is_some() {
+        m.bdp = find_bdp(input, bdp)?;
+    }
+    if let (Some(b), true) = (
+        &m.bdp,
+        output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("bap")),
+    ) {
+        let p = bdp_path(output);
+        write_bdp(&p, b)?;
+        say!("body: {}", p.display());
+    }
+    let n = m.frames.len();
+    write_motion(output, m.frames, m.fps, m.bdp.as_ref(), false)?;
+    say!(
+        "{} -> {}: {} frames at {} fps",
+        input.display(),
+        output.display(),
+        n,
+        m.fps
+    );
+    Ok(())
+}
+
+pub fn eval(input: &Path, quant: u8, as_json: bool, bvh: &BvhInput) -> Result<()> {
+    let m = read_motion(input, bvh)?;
+    if m.frames.is_empty() {
+        bail!("{}: no frames to evaluate", input.display());
+    }
+    let cfg = EncoderConfig {
+        bap_quant: quant,
+        frame_rate: m.fps,
+        ..Default::default()
+    };
+    let (bytes, _) = encode_frames(&m.frames, &cfg).with_context(|| input.display().to_string())?;
+    let back = decode_bytes(&bytes).context("decoding fba's own stream")?;
+    let body = m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default();
+    let reference = hold_absent(&m.frames);
+    let joints = m.mapped_joints.clone().unwrap_or_else(|| {
+        measured_joints(
+            reference
+                .last()
+                .map(|f| f.mask())
+                .unwrap_or(&fba_core::BapMask::empty()),
+        )
+    });
+    let mut acc = ErrorAccumulator::new(joints);
+    for (r, d) in reference.iter().zip(&back.frames) {
+        acc.add(&body, r, d);
+    }
+    let e = acc.stats();
+    let n = m.frames.len() as f64;
+    let bits = 8.0 * bytes.len() as f64;
+    let kbps = bits / (n / m.fps) / 1000.0;
+    if as_json {
+        let v = json!({
+            "file": input.display().to_string(),
+            "mode": "predictive",
+            "quant": quant,
+            "frames": m.frames.len(),
+            "fps": m.fps,
+            "bytes": bytes.len(),
+            "bits_per_frame": bits / n,
+            "kbps": kbps,
+            "max_error_cm": e.max_cm,
+            "p99_error_cm": e.p99_cm,
+            "mean_error_cm": e.mean_cm,
+            "max_angle_error_deg": e.max_angle_deg,
+        });
+        say!("{}", serde_json::to_string(&v)?);
+        return Ok(());
+    }
+    say!(
+        "{}: {} frames at {} fps, quant {quant}",
+        input.display(),
+        m.frames.len(),
+        m.fps
+    );
+    say!(
+        "  bytes {}, {:.1} bits/frame, {:.2} kbps",
+        bytes.len(),
+        bits / n,
+        kbps
+    );
+    say!(
+        "  vertex error (3 cm shell, object space): max {:.4} cm, p99 {:.4} cm, mean {:.4} cm",
+        e.max_cm,
+        e.p99_cm,
+        e.mean_cm
+    );
+    say!("  largest angle error {:.3} deg", e.max_angle_deg);
     Ok(())
 }
 
@@ -388,5 +483,56 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+pub fn snapshot(
+    input: &Path,
+    output: &Path,
+    frames: usize,
+    bdp: Option<&Path>,
+    follow: bool,
+    bvh: &BvhInput,
+) -> Result<()> {
+    use fba_body::render::{Framing, SnapshotOptions, sample_frames, snapshot as render};
+    if same_file(input, output) {
+        bail!("{}: output would overwrite the input", output.display());
+    }
+    let mut m = read_motion(input, bvh)?;
+    if bdp.is_some() || m.bdp.is_none() {
+        m.bdp = find_bdp(input, bdp)?.or(m.bdp);
+    }
+    if m.frames.is_empty() {
+        bail!("{}: no frames to draw", input.display());
+    }
+    let (skel, mesh) = crate::motion::body(m.bdp.as_ref());
+    let held = hold_absent(&m.frames);
+    let idx = sample_frames(held.len(), frames.clamp(1, 256));
+    let poses: Vec<_> = idx
+        .iter()
+        .map(|&i| fba_body::pose::forward_kinematics(&skel, &held[i]))
+        .collect();
+    let opts = SnapshotOptions {
+        framing: if follow {
+            Framing::FollowRoot
+        } else {
+            Framing::Fixed
+        },
+        ..Default::default()
+    };
+    let img = render(&mesh, &skel, &poses, &opts).with_context(|| output.display().to_string())?;
+    img.save_png(output)
+        .with_context(|| format!("{}: cannot write", output.display()))?;
+    say!(
+        "{} -> {}: frames {} (front and side views), {}x{} pixels",
+        input.display(),
+        output.display(),
+        idx.iter()
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        img.width,
+        img.height
+    );
     Ok(())
 }

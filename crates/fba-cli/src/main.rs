@@ -4,6 +4,7 @@
 //! the position), 2 for internal errors.
 
 mod commands;
+mod motion;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -32,9 +33,12 @@ enum Command {
         #[arg(long)]
         subset: bool,
     },
-    /// Encode a .bap text file into an FBA elementary stream (.fba).
+    /// Encode motion (.bap text or .bvh motion capture) into an FBA elementary stream (.fba).
+    ///
+    /// From BVH, the skeleton is retargeted onto H-Anim and the body it defines is written
+    /// beside the output as OUT.bdp.json.
     Encode {
-        /// Input .bap file.
+        /// Input .bap or .bvh file.
         input: PathBuf,
         /// Output .fba file.
         #[arg(short, long)]
@@ -51,23 +55,73 @@ enum Command {
         /// Leave out plane start codes (the layout of the reference-derived encoder).
         #[arg(long)]
         no_plane_start_codes: bool,
-        /// Frame rate to code, overriding the file's header.
+        /// Frame rate to code, overriding the input's.
         #[arg(long)]
         fps: Option<f64>,
+        #[command(flatten)]
+        bvh: BvhArgs,
     },
-    /// Decode an FBA elementary stream into a .bap text file.
+    /// Decode an FBA elementary stream into .bap text, .bvh, or a skinned .glb.
     Decode {
         /// Input .fba file.
         input: PathBuf,
-        /// Output .bap file.
+        /// Output .bap, .bvh or .glb file.
         #[arg(short, long)]
         output: PathBuf,
-        /// Write Greta-compatible text (at most 295 mask entries, no comments).
+        /// The body (.bdp.json) [default: INPUT.bdp.json beside the input when present, else the
+        /// generic default body].
+        #[arg(long)]
+        bdp: Option<PathBuf>,
+        /// Write Greta-compatible .bap text (at most 295 mask entries, no comments).
         #[arg(long)]
         greta: bool,
-        /// Name field of the .bap header [default: the output file's stem].
+    },
+    /// Convert motion between .bvh, .bap and .glb without coding it.
+    ///
+    /// BVH to .bap also writes OUT.bdp.json (the body built from the BVH skeleton); .bap to BVH
+    /// uses it (or --bdp), so BVH -> .bap -> BVH reproduces the source.
+    Convert {
+        /// Input .bvh or .bap file.
+        input: PathBuf,
+        /// Output .bap, .bvh or .glb file.
+        output: PathBuf,
+        /// The body for .bap input [default: INPUT.bdp.json when present].
         #[arg(long)]
-        name: Option<String>,
+        bdp: Option<PathBuf>,
+        #[command(flatten)]
+        bvh: BvhArgs,
+    },
+    /// Encode and decode a motion and report size and error (virtual vertices, object space).
+    Eval {
+        /// Input .bvh or .bap file.
+        input: PathBuf,
+        /// Global quantiser bap_quant.
+        #[arg(short, long, default_value_t = fba_codec::DEFAULT_BAP_QUANT, value_parser = clap::value_parser!(u8).range(0..=31))]
+        quant: u8,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        bvh: BvhArgs,
+    },
+    /// Draw the skinned body at evenly spaced frames, front and side views, into a PNG.
+    Snapshot {
+        /// Input .fba, .bvh or .bap file.
+        input: PathBuf,
+        /// Output .png file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Number of frames to draw.
+        #[arg(long, default_value_t = 6)]
+        frames: usize,
+        /// The body (.bdp.json) [default: INPUT.bdp.json when present].
+        #[arg(long)]
+        bdp: Option<PathBuf>,
+        /// Centre each frame on the body instead of one fixed framing for the whole motion.
+        #[arg(long)]
+        follow: bool,
+        #[command(flatten)]
+        bvh: BvhArgs,
     },
     /// Describe an FBA elementary stream: frames, planes, sizes, masks, ranges.
     Inspect {
@@ -77,6 +131,36 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Options for BVH input.
+#[derive(clap::Args, Debug, Clone)]
+struct BvhArgs {
+    /// Joint map file for BVH input: `SOURCE HANIM` per line, `SOURCE -` to leave one out.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// Metres per BVH unit [default: guessed from the skeleton's size, e.g. 0.01 for cm].
+    #[arg(long)]
+    scale: Option<f64>,
+    /// Which hand a BVH of one hand with side-less names is [default: from the file name].
+    #[arg(long, value_parser = ["left", "right"])]
+    side: Option<String>,
+}
+
+impl BvhArgs {
+    fn input(&self) -> motion::BvhInput {
+        motion::BvhInput {
+            map: self.map.clone(),
+            scale: self.scale,
+            side: self.side.as_deref().map(|s| {
+                if s == "right" {
+                    fba_formats::retarget::Side::Right
+                } else {
+                    fba_formats::retarget::Side::Left
+                }
+            }),
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -123,6 +207,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             skip_unchanged,
             no_plane_start_codes,
             fps,
+            bvh,
         } => commands::encode(
             &input,
             &output,
@@ -131,13 +216,41 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             skip_unchanged,
             !no_plane_start_codes,
             fps,
+            &bvh.input(),
         ),
         Command::Decode {
             input,
             output,
+            bdp,
             greta,
-            name,
-        } => commands::decode(&input, &output, greta, name),
+        } => commands::decode(&input, &output, bdp.as_deref(), greta),
+        Command::Convert {
+            input,
+            output,
+            bdp,
+            bvh,
+        } => commands::convert(&input, &output, bdp.as_deref(), &bvh.input()),
+        Command::Eval {
+            input,
+            quant,
+            json,
+            bvh,
+        } => commands::eval(&input, quant, json, &bvh.input()),
+        Command::Snapshot {
+            input,
+            output,
+            frames,
+            bdp,
+            follow,
+            bvh,
+        } => commands::snapshot(
+            &input,
+            &output,
+            frames,
+            bdp.as_deref(),
+            follow,
+            &bvh.input(),
+        ),
         Command::Inspect { input, json } => commands::inspect(&input, json),
     }
 }

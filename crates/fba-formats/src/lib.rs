@@ -47,6 +47,7 @@
 
 pub mod bap_text;
 pub mod bvh;
+pub mod gltf;
 pub mod retarget;
 
 pub use bap_text::{
@@ -56,3 +57,4 @@ pub use bap_text::{
 pub use bvh::{
     Bvh, BvhError, BvhLimits, Channel, Joint, read_bvh, read_bvh_from, write_bvh, write_bvh_to,
 };
+pub use gltf::{Glb, GltfError, read_glb, write_glb};

@@ -384,3 +384,55 @@ fn map_files_override_and_errors_name_the_line() {
         "{e}"
     );
 }
+
+/// A knee bent the natural way (shin backward) retargets to a knee flexion with the hip's
+/// twist near zero, not to a twisted thigh with the knee bent the other way.
+#[test]
+fn natural_knee_bend_keeps_the_thigh_untwisted() {
+    let mut src = tpose_rig(2);
+    let nch = src.num_channels;
+    let knee = src.joint_index("mixamorig:LeftLeg").unwrap();
+    let off = src.channel_offset(knee);
+    // Frame 1: every rotation zero but the left knee, 40° about +X (shin backward).
+    for v in &mut src.frames[nch..] {
+        *v = 0.0;
+    }
+    for (j, joint) in src.joints.iter().enumerate() {
+        let o = src.channel_offset(j);
+        for (c, ch) in joint.channels.iter().enumerate() {
+            if ch.is_position() {
+                src.frames[nch + o + c] = joint.offset[c];
+            }
+        }
+    }
+    src.frames[nch + off + 1] = 40.0; // Zrotation Xrotation Yrotation: the X channel
+    let r = bvh_to_bap(&src, &RetargetOptions::default()).unwrap();
+    let f = &r.frames[1];
+    let get = |n: &str| f.get(BapId::from_name(n).unwrap()).unwrap() as f64 * 1e-5_f64.to_degrees();
+    assert!(
+        get("l_hip_twisting").abs() < 5.0,
+        "hip twist {}",
+        get("l_hip_twisting")
+    );
+    // BAPs are relative to the H-Anim default posture, whose knee is already bent a little.
+    let h = Skeleton::hanim();
+    let (hip, knee, ankle) = ["l_hip", "l_knee", "l_ankle"]
+        .map(|n| h.centre(joint_index(n).unwrap()))
+        .into();
+    let default_bend = (knee - hip).angle_between(ankle - knee).to_degrees();
+    assert!(
+        (get("l_knee_flexion").abs() - (40.0 - default_bend)).abs() < 1.0,
+        "knee {} (default bend {default_bend})",
+        get("l_knee_flexion")
+    );
+    // On the default body the shin goes backward.
+    let pose = forward_kinematics(&Skeleton::hanim(), f);
+    let shin = pose.position[joint_index("l_ankle").unwrap()]
+        - pose.position[joint_index("l_knee").unwrap()];
+    let thigh = pose.position[joint_index("l_knee").unwrap()]
+        - pose.position[joint_index("l_hip").unwrap()];
+    assert!(
+        shin.z - thigh.z * shin.length() / thigh.length() < -0.1,
+        "shin backward: {shin} thigh {thigh}"
+    );
+}

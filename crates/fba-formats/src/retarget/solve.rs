@@ -258,6 +258,44 @@ fn kabsch(pairs: &[(DVec3, DVec3, f64)]) -> DMat3 {
     }
 }
 
+/// For a joint whose mapped children include a left/right pair (the pelvis with its hips, the
+/// chest with its clavicles), the frame that puts the unpaired child (the spine, the neck) — or
+/// the pair's middle — exactly on the source's direction and turns the left–right axis about it
+/// onto the source's. A plain least-squares fit can mirror left and right when a rig's rest pose
+/// puts the pair at other angles than H-Anim does (the Bandai Namco chest).
+fn symmetric_frame(kids: &[usize], pairs: &[(DVec3, DVec3, f64)]) -> Option<DMat3> {
+    let names: Vec<&str> = kids.iter().map(|&k| default_joints()[k].name).collect();
+    let (l, r) = names.iter().enumerate().find_map(|(i, n)| {
+        let rest = n.strip_prefix("l_")?;
+        let j = names
+            .iter()
+            .position(|m| m.strip_prefix("r_") == Some(rest))?;
+        Some((i, j))
+    })?;
+    let unpaired: Vec<usize> = (0..kids.len())
+        .filter(|&i| !names[i].starts_with("l_") && !names[i].starts_with("r_"))
+        .collect();
+    let (up, vp) = match unpaired.as_slice() {
+        [k] => (pairs[*k].0, pairs[*k].1),
+        _ => (
+            (pairs[l].0 + pairs[r].0).normalize_or_zero(),
+            (pairs[l].1 + pairs[r].1).normalize_or_zero(),
+        ),
+    };
+    if up.length() < 0.5 || vp.length() < 0.5 {
+        return None;
+    }
+    let c1 = shortest_turn(up, vp);
+    let flat = |x: DVec3| (x - vp * x.dot(vp)).normalize_or_zero();
+    let a = flat(c1 * (pairs[l].0 - pairs[r].0));
+    let b = flat(pairs[l].1 - pairs[r].1);
+    if a.length() < 0.5 || b.length() < 0.5 {
+        return Some(c1);
+    }
+    let angle = a.cross(b).dot(vp).atan2(a.dot(b));
+    Some(DMat3::from_axis_angle(vp, angle) * c1)
+}
+
 fn shortest_turn(u: DVec3, v: DVec3) -> DMat3 {
     let (u, v) = (u.normalize_or_zero(), v.normalize_or_zero());
     let axis = u.cross(v);
@@ -384,13 +422,18 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
     }
     // C per mapped joint: H-Anim default directions of its mapped children onto the source's.
     let mut c: Vec<DMat3> = vec![DMat3::IDENTITY; NUM_JOINTS];
+    // H-Anim world rotation of each mapped joint in the first frame.
+    let mut w0r: Vec<DMat3> = vec![DMat3::IDENTITY; NUM_JOINTS];
     for h in 0..NUM_JOINTS {
         if !mapped(h) {
             continue;
         }
-        let pairs: Vec<(DVec3, DVec3, f64)> = (0..NUM_JOINTS)
+        let kids: Vec<usize> = (0..NUM_JOINTS)
             .filter(|&k| mapped(k) && mapped_parent_h(k) == Some(h) && o[k].length() > 1e-9)
-            .map(|k| {
+            .collect();
+        let pairs: Vec<(DVec3, DVec3, f64)> = kids
+            .iter()
+            .map(|&k| {
                 (
                     (defaults.centre(k) - defaults.centre(h)).normalize_or_zero(),
                     o[k].normalize(),
@@ -414,9 +457,25 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
         }
         c[h] = if pairs.is_empty() {
             mapped_parent_h(h).map(|p| c[p]).unwrap_or(DMat3::IDENTITY)
+        } else if let Some(c_sym) = symmetric_frame(&kids, &pairs) {
+            c_sym
+        } else if let [(u, v, _)] = pairs.as_slice() {
+            // One child: the bone fixes two degrees of the frame, not the twist about the bone,
+            // and a rig's rest pose says little about it (the Bandai Namco legs point up at rest
+            // and are flipped by the motion). Take the twist from the first frame instead: there
+            // the joint turns the H-Anim bone onto the source's by the shortest turn from its
+            // parent's frame, so a standing start has untwisted limbs.
+            let wp = mapped_parent_h(h)
+                .map(|p| w0r[p])
+                .unwrap_or(DMat3::IDENTITY);
+            let q = mat(&world0[hsrc[h].expect("mapped")].rotation);
+            let d = (q * *v).normalize_or_zero();
+            let local = shortest_turn(*u, wp.transpose() * d);
+            q.transpose() * wp * local
         } else {
             kabsch(&pairs)
         };
+        w0r[h] = mat(&world0[hsrc[h].expect("mapped")].rotation) * c[h];
     }
     // The body: mapped joints at the source geometry turned into the H-Anim posture, joints
     // between them on the segments, the rest at default offsets.
@@ -428,12 +487,12 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
         let y = world0[hsrc[0].expect("mapped")].translation[1] * scale;
         skel.set_centre(0, DVec3::new(0.0, y, 0.0));
     }
-    let mut placed = vec![false; NUM_JOINTS];
+    let mut placed = [false; NUM_JOINTS];
     placed[0] = true;
-    for h in 1..NUM_JOINTS {
+    for (h, &oh) in o.iter().enumerate().skip(1) {
         if mapped(h) && h != top {
             let a = mapped_parent_h(h).expect("below the top");
-            let cb = skel.centre(a) + c[a].transpose() * (o[h] * scale);
+            let cb = skel.centre(a) + c[a].transpose() * (oh * scale);
             let path = path_down(a, h);
             let total: f64 = path.iter().map(|&x| defaults.bone(x).length()).sum();
             let mut acc = 0.0;
@@ -445,12 +504,11 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
             }
         }
     }
-    for h in 1..NUM_JOINTS {
-        if !placed[h] && !(mapped(h) && h == top) {
-            let p = skeleton::parent(h).expect("not the root");
-            let centre = skel.centre(p) + defaults.bone(h);
-            skel.set_centre(h, centre);
-        } else if h == top && top != 0 {
+    // Joints no segment placed (and the top of a rig that starts below the root) keep their
+    // default offset from their parent.
+    for (h, &done) in placed.iter().enumerate().skip(1) {
+        let default_offset = if h == top { top != 0 } else { !done };
+        if default_offset {
             let p = skeleton::parent(h).expect("not the root");
             let centre = skel.centre(p) + defaults.bone(h);
             skel.set_centre(h, centre);
@@ -479,7 +537,7 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
             .collect();
         axes.len() >= 2 && axes[0].cross(axes[1]).length() > 0.5
     };
-    let mut in_chain = vec![false; NUM_JOINTS];
+    let mut in_chain = [false; NUM_JOINTS];
     let mut chains: Vec<Chain> = Vec::new();
     for h in 0..NUM_JOINTS {
         if !mapped(h) || in_chain[h] || h == 0 {
@@ -720,7 +778,8 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
         .collect();
     report.hanim_without_source = NUM_JOINTS - map.pairs.len();
     let name = src.joints[0].name.clone();
-    let bdp = Bdp::from_skeleton(name, &skel);
+    let mut bdp = Bdp::from_skeleton(name, &skel);
+    bdp.source_unit_m = Some(scale);
     Ok(Retargeted {
         bdp,
         skeleton: skel,
@@ -962,4 +1021,48 @@ pub fn bap_to_bvh(frames: &[impl Fn(BapId) -> f64], skel: &Skeleton, fps: f64, u
 
 fn bid(i: u16) -> BapId {
     BapId::new(i).expect("valid BAP")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kabsch_recovers_a_rotation() {
+        let r = DMat3::from_axis_angle(DVec3::new(0.3, -0.5, 0.8).normalize(), 1.9);
+        let us = [
+            DVec3::new(0.0, 0.93, 0.37),
+            DVec3::new(0.7, 0.57, 0.41),
+            DVec3::new(-0.7, 0.57, 0.41),
+        ];
+        let pairs: Vec<_> = us
+            .iter()
+            .map(|u| (u.normalize(), r * u.normalize(), 1.0))
+            .collect();
+        let c = kabsch(&pairs);
+        assert!(
+            (c - r).to_cols_array().iter().all(|x| x.abs() < 1e-9),
+            "{c:?} vs {r:?}"
+        );
+        // The Bandai chest: H-Anim left (+X) must go to the rig's +Z; least squares mirrors it,
+        // the symmetric frame does not.
+        let src = [
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.93, -0.02, 0.36),
+            DVec3::new(0.93, -0.02, -0.36),
+        ];
+        let pairs: Vec<_> = us
+            .iter()
+            .zip(&src)
+            .map(|(u, v)| (u.normalize(), v.normalize(), 1.0))
+            .collect();
+        let kids = ["vc4", "l_sternoclavicular", "r_sternoclavicular"]
+            .map(|n| skeleton::joint_index(n).unwrap());
+        let c = symmetric_frame(&kids, &pairs).unwrap();
+        assert!((c * DVec3::X).z > 0.9, "{:?}", c * DVec3::X);
+        assert!(
+            (c * us[0].normalize() - src[0]).length() < 1e-12,
+            "the neck is exact"
+        );
+    }
 }
