@@ -165,7 +165,9 @@ fn output_never_overwrites_the_input() {
 
 /// A small BVH written by the test: a Mixamo-named T-pose rig with some motion.
 fn small_bvh(path: &std::path::Path) {
-    let mut s = String::from("HIERARCHY\nROOT mixamorig:Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
+    let mut s = String::from(
+        "HIERARCHY\nROOT mixamorig:Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+    );
     let chain = [
         ("mixamorig:Spine", "0 10 0"),
         ("mixamorig:Spine1", "0 12 0"),
@@ -180,9 +182,16 @@ fn small_bvh(path: &std::path::Path) {
         s += " }\n";
     }
     for (side, x) in [("Left", 1.0), ("Right", -1.0)] {
-        s += &format!(" JOINT mixamorig:{side}UpLeg\n {{\n OFFSET {} -6 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n", 9.0 * x);
-        s += &format!(" JOINT mixamorig:{side}Leg\n {{\n OFFSET 0 -42 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n");
-        s += &format!(" JOINT mixamorig:{side}Foot\n {{\n OFFSET 0 -40 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n End Site\n {{\n OFFSET 0 -6 13\n }}\n }}\n }}\n }}\n");
+        s += &format!(
+            " JOINT mixamorig:{side}UpLeg\n {{\n OFFSET {} -6 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n",
+            9.0 * x
+        );
+        s += &format!(
+            " JOINT mixamorig:{side}Leg\n {{\n OFFSET 0 -42 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        );
+        s += &format!(
+            " JOINT mixamorig:{side}Foot\n {{\n OFFSET 0 -40 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n End Site\n {{\n OFFSET 0 -6 13\n }}\n }}\n }}\n }}\n"
+        );
     }
     s += "}\nMOTION\nFrames: 10\nFrame Time: 0.0333333\n";
     let channels = 6 + 3 * 4 + 2 * 9;
@@ -193,7 +202,11 @@ fn small_bvh(path: &std::path::Path) {
         for (i, v) in row.iter_mut().enumerate().skip(6) {
             *v = 10.0 * ((i + f) as f64 * 0.3).sin();
         }
-        s += &row.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" ");
+        s += &row
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(" ");
         s += "\n";
     }
     std::fs::write(path, s).unwrap();
@@ -204,38 +217,82 @@ fn bvh_encode_writes_the_body_and_every_output_format_works() {
     let bvh = tmp("rig.bvh");
     small_bvh(&bvh);
     let fba_out = tmp("rig.fba");
-    let out = fba(&["encode", bvh.to_str().unwrap(), "-o", fba_out.to_str().unwrap(), "--quant", "2"]);
+    let out = fba(&[
+        "encode",
+        bvh.to_str().unwrap(),
+        "-o",
+        fba_out.to_str().unwrap(),
+        "--quant",
+        "2",
+    ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(tmp("rig.bdp.json").exists(), "the body is written beside the stream");
-    assert!(text(&out.stderr).contains("Mixamo names"), "{}", text(&out.stderr));
+    assert!(
+        tmp("rig.bdp.json").exists(),
+        "the body is written beside the stream"
+    );
+    assert!(
+        text(&out.stderr).contains("Mixamo names"),
+        "{}",
+        text(&out.stderr)
+    );
     // Decode to each format; the .bdp.json beside the input is used.
     for ext in ["bap", "bvh", "glb"] {
         let o = tmp(&format!("rig_out.{ext}"));
-        let out = fba(&["decode", fba_out.to_str().unwrap(), "-o", o.to_str().unwrap()]);
+        let out = fba(&[
+            "decode",
+            fba_out.to_str().unwrap(),
+            "-o",
+            o.to_str().unwrap(),
+        ]);
         assert!(out.status.success(), "{ext}: {}", text(&out.stderr));
         assert!(std::fs::metadata(&o).unwrap().len() > 100, "{ext}");
     }
     assert_eq!(&std::fs::read(tmp("rig_out.glb")).unwrap()[..4], b"glTF");
     // BVH -> .bap -> BVH without coding.
     let bap = tmp("conv.bap");
-    assert!(fba(&["convert", bvh.to_str().unwrap(), bap.to_str().unwrap()]).status.success());
+    assert!(
+        fba(&["convert", bvh.to_str().unwrap(), bap.to_str().unwrap()])
+            .status
+            .success()
+    );
     assert!(tmp("conv.bdp.json").exists());
     let back = tmp("conv_back.bvh");
     let out = fba(&["convert", bap.to_str().unwrap(), back.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(std::fs::read_to_string(&back).unwrap().starts_with("HIERARCHY"));
+    assert!(
+        std::fs::read_to_string(&back)
+            .unwrap()
+            .starts_with("HIERARCHY")
+    );
     // Eval: the JSON keys of the issue.
     let out = fba(&["eval", bvh.to_str().unwrap(), "--json", "--quant", "1"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for k in ["frames", "fps", "bytes", "bits_per_frame", "kbps", "max_error_cm", "p99_error_cm", "mean_error_cm", "max_angle_error_deg"] {
+    for k in [
+        "frames",
+        "fps",
+        "bytes",
+        "bits_per_frame",
+        "kbps",
+        "max_error_cm",
+        "p99_error_cm",
+        "mean_error_cm",
+        "max_angle_error_deg",
+    ] {
         assert!(v.get(k).is_some(), "missing {k} in {v}");
     }
     assert_eq!(v["frames"], 10);
     assert!(v["max_error_cm"].as_f64().unwrap() < 1.0, "{v}");
     // A picture.
     let png = tmp("rig.png");
-    let out = fba(&["snapshot", fba_out.to_str().unwrap(), "-o", png.to_str().unwrap(), "--frames", "3"]);
+    let out = fba(&[
+        "snapshot",
+        fba_out.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "--frames",
+        "3",
+    ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
 }
@@ -244,16 +301,35 @@ fn bvh_encode_writes_the_body_and_every_output_format_works() {
 fn bad_bvh_and_bdp_give_one_line_errors() {
     let bvh = tmp("bad.bvh");
     std::fs::write(&bvh, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Wrotation\n}\nMOTION\nFrames: 0\nFrame Time: 0.1\n").unwrap();
-    let out = fba(&["encode", bvh.to_str().unwrap(), "-o", tmp("bad.fba").to_str().unwrap()]);
+    let out = fba(&[
+        "encode",
+        bvh.to_str().unwrap(),
+        "-o",
+        tmp("bad.fba").to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(err.contains("bad.bvh") && err.contains("line 5"), "{err}");
     let bdp = tmp("bad.bdp.json");
-    std::fs::write(&bdp, "{\"format\": \"fba-bdp\", \"version\": 1, \"joints\": {\"l_kne\": [0, 0, 0]}}").unwrap();
+    std::fs::write(
+        &bdp,
+        "{\"format\": \"fba-bdp\", \"version\": 1, \"joints\": {\"l_kne\": [0, 0, 0]}}",
+    )
+    .unwrap();
     let good = tmp("wave2.bap");
     let mask: Vec<&str> = (1..=186).map(|i| if i == 38 { "1" } else { "0" }).collect();
     std::fs::write(&good, format!("3.1 w 25 1\n{}\n0 100\n", mask.join(" "))).unwrap();
-    let out = fba(&["convert", good.to_str().unwrap(), tmp("w2.bvh").to_str().unwrap(), "--bdp", bdp.to_str().unwrap()]);
+    let out = fba(&[
+        "convert",
+        good.to_str().unwrap(),
+        tmp("w2.bvh").to_str().unwrap(),
+        "--bdp",
+        bdp.to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("unknown joint \"l_kne\""), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("unknown joint \"l_kne\""),
+        "{}",
+        text(&out.stderr)
+    );
 }
