@@ -122,3 +122,29 @@ impl ErrorAccumulator {
         }
     }
 }
+
+/// The lever arm of every BAP, indexed by BAP index (0 unused), as a weight such that
+/// `weight × value` is how far (in units of 1e-5 m) a change of `value` BAP units can move the
+/// body: for a rotation, the largest distance from its joint's centre to any joint below it plus
+/// the 3 cm of the virtual-vertex shell, in metres (1e-5 rad × 1 m = 1e-5 m); for a root
+/// translation 100 (1 mm = 100 × 1e-5 m). Rate control spends its error budget by these.
+pub fn lever_arms(skel: &Skeleton) -> Vec<f32> {
+    use crate::skeleton::{NUM_JOINTS, is_ancestor_or_self};
+    let mut reach = [0f64; NUM_JOINTS];
+    for (j, r) in reach.iter_mut().enumerate() {
+        *r = (0..NUM_JOINTS)
+            .filter(|&k| is_ancestor_or_self(j, k))
+            .map(|k| (skel.centre(k) - skel.centre(j)).length())
+            .fold(0.0, f64::max)
+            + SHELL_M;
+    }
+    let mut out = vec![0f32; fba_core::NUM_BAPS + 1];
+    for id in fba_core::BapId::all() {
+        out[id.index() as usize] = match (joint_of(id), id.info().unit) {
+            (_, Unit::Millimetre) => 100.0, // 1 mm = 100 × the 1e-5 m a 1e-5 rad turn moves 1 m
+            (Some(j), _) => reach[j] as f32,
+            (None, _) => 0.0,
+        };
+    }
+    out
+}

@@ -153,6 +153,81 @@ fn report_notes(r: &EncodeReport) -> Vec<String> {
     notes
 }
 
+/// `--kbps` and `--max-error`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RateArgs {
+    /// Target bit rate.
+    pub kbps: Option<f64>,
+    /// Largest 99th-percentile vertex error, cm.
+    pub max_error: Option<f64>,
+}
+
+/// Encodes at `cfg` and measures the object-space error on `body`.
+fn measure(
+    m: &crate::motion::Motion,
+    cfg: &EncoderConfig,
+) -> Result<(Vec<u8>, fba_body::ErrorStats)> {
+    let (bytes, _) = encode_frames(&m.frames, cfg)?;
+    let back = decode_bytes(&bytes).context("decoding fba's own stream")?;
+    let body = m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default();
+    let reference = hold_absent(&m.frames);
+    let joints = m.mapped_joints.clone().unwrap_or_else(|| {
+        measured_joints(
+            reference
+                .last()
+                .map(|f| f.mask())
+                .unwrap_or(&fba_core::BapMask::empty()),
+        )
+    });
+    let mut acc = ErrorAccumulator::new(joints);
+    for (r, d) in reference.iter().zip(&back.frames) {
+        acc.add(&body, r, d);
+    }
+    Ok((bytes, acc.stats()))
+}
+
+/// The coarsest quantiser whose 99th-percentile error stays under `cm` (the error grows with
+/// the quantiser, so the smallest such stream is found by halving).
+fn quant_for_error(
+    m: &crate::motion::Motion,
+    base: &EncoderConfig,
+    cm: f64,
+) -> Result<(u8, fba_body::ErrorStats)> {
+    let at = |q: u8| {
+        measure(
+            m,
+            &EncoderConfig {
+                bap_quant: q,
+                ..base.clone()
+            },
+        )
+        .map(|(_, e)| e)
+    };
+    let e1 = at(1)?;
+    if e1.p99_cm > cm {
+        let e0 = at(0)?;
+        if e0.p99_cm > cm {
+            bail!(
+                "even unquantised coding leaves a p99 error of {:.4} cm, above --max-error {cm}",
+                e0.p99_cm
+            );
+        }
+        return Ok((0, e0));
+    }
+    let (mut lo, mut hi, mut best) = (2u8, 31u8, (1u8, e1));
+    while lo <= hi {
+        let q = lo + (hi - lo) / 2;
+        let e = at(q)?;
+        if e.p99_cm <= cm {
+            best = (q, e);
+            lo = q + 1;
+        } else {
+            hi = q - 1;
+        }
+    }
+    Ok(best)
+}
+
 #[allow(clippy::too_many_arguments)]
 pub fn encode(
     input: &Path,
@@ -163,6 +238,7 @@ pub fn encode(
     starts: bool,
     fps: Option<f64>,
     bvh: &BvhInput,
+    rate: RateArgs,
 ) -> Result<()> {
     if same_file(input, output) {
         bail!("{}: output would overwrite the input", output.display());
@@ -178,8 +254,31 @@ pub fn encode(
         frame_rate,
         plane_start_codes: starts,
         skip_unchanged: skip,
-        mask: None,
+        ..Default::default()
     };
+    let mut cfg = cfg;
+    let mut quant = quant;
+    if let Some(kbps) = rate.kbps {
+        if !(kbps.is_finite() && kbps > 0.0) {
+            bail!("--kbps must be a positive number, got {kbps}");
+        }
+        let body = m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default();
+        cfg.target_kbps = Some(kbps);
+        cfg.weights = Some(fba_body::metric::lever_arms(&body));
+    }
+    if let Some(cm) = rate.max_error {
+        if !(cm.is_finite() && cm > 0.0) {
+            bail!("--max-error must be a positive number of centimetres, got {cm}");
+        }
+        let (q, e) = quant_for_error(&m, &cfg, cm).with_context(|| input.display().to_string())?;
+        say!(
+            "--max-error {cm} cm: quant {q} (p99 {:.4} cm, max {:.4} cm)",
+            e.p99_cm,
+            e.max_cm
+        );
+        cfg.bap_quant = q;
+        quant = q;
+    }
     let (bytes, report) =
         encode_frames(&m.frames, &cfg).with_context(|| input.display().to_string())?;
     write_file(output, &bytes)?;
@@ -208,6 +307,19 @@ pub fn encode(
         report.intra_planes,
         report.skipped_frames
     );
+    if let Some(kbps) = rate.kbps {
+        let used: Vec<String> = report
+            .rate_quants
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(q, n)| format!("{q}×{n}"))
+            .collect();
+        say!(
+            "rate control at {kbps} kbps: bap_quant per intra period {}",
+            used.join(", ")
+        );
+    }
     for note in report_notes(&report) {
         eprintln!("fba: note: {note}");
     }

@@ -58,6 +58,15 @@ enum Command {
         /// Frame rate to code, overriding the input's.
         #[arg(long)]
         fps: Option<f64>,
+        /// Bandwidth-driven encoding: stay within N kbit/s (per intra period: leaves out the
+        /// BAPs that do not move, picks the finest quantiser that fits; below what quantiser 31
+        /// reaches, skips held frames and drops the BAPs that move the body least).
+        #[arg(long, value_name = "N", conflicts_with = "max_error")]
+        kbps: Option<f64>,
+        /// The smallest stream whose 99th-percentile vertex error (3 cm shell, object space)
+        /// stays under CM centimetres (searches the quantiser).
+        #[arg(long, value_name = "CM")]
+        max_error: Option<f64>,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -207,6 +216,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             skip_unchanged,
             no_plane_start_codes,
             fps,
+            kbps,
+            max_error,
             bvh,
         } => commands::encode(
             &input,
@@ -217,6 +228,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             !no_plane_start_codes,
             fps,
             &bvh.input(),
+            commands::RateArgs { kbps, max_error },
         ),
         Command::Decode {
             input,

@@ -20,7 +20,7 @@
 use crate::arith::{AdaptiveModel, ArithEncoder, UniformModel};
 use crate::error::EncodeError;
 use crate::placement::Placement;
-use crate::quant::{MAX_BAP_QUANT, dequantise, max_level, qstep, quantise, range_v_for};
+use crate::quant::{MAX_BAP_QUANT, QuantScaling, dequantise, quantise};
 use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeSet};
 use fba_core::bap::wrap_angle;
 use fba_core::bits::{BitWriter, start_code};
@@ -41,6 +41,18 @@ pub struct EncoderConfig {
     pub skip_unchanged: bool,
     /// Code only these BAPs (of those the input animates); `None`: all the input animates.
     pub mask: Option<BapMask>,
+    /// How `bap_quant` scales the steps: the standard's table, or the paper's linear scaling
+    /// (an experiment for size comparisons only: a standard decoder does not read it back).
+    pub scaling: QuantScaling,
+    /// Bandwidth-driven encoding: the bit rate to stay within, kbit/s. Per intra period the
+    /// encoder leaves out the BAPs that do not move, picks the finest `bap_quant` whose bits fit
+    /// the budget (priced by encoding and rolling back), and below what `bap_quant` 31 reaches
+    /// codes held frames as skipped and drops the BAPs that matter least (`weights`).
+    /// `bap_quant` is then ignored.
+    pub target_kbps: Option<f64>,
+    /// Importance of each BAP for rate control, indexed by BAP index (0 unused), e.g. the lever
+    /// arm of its joint in metres; `None`: all equal.
+    pub weights: Option<Vec<f32>>,
 }
 
 /// Default global quantiser: step 340 (about 0.19°) for most joints.
@@ -57,6 +69,9 @@ impl Default for EncoderConfig {
             plane_start_codes: true,
             skip_unchanged: false,
             mask: None,
+            scaling: QuantScaling::Standard,
+            target_kbps: None,
+            weights: None,
         }
     }
 }
@@ -92,6 +107,8 @@ pub struct EncodeReport {
     pub rewind_hazards: u64,
     /// Bytes of the stream (after `finish`).
     pub bytes: u64,
+    /// Rate control: how many periods were coded at each `bap_quant`.
+    pub rate_quants: [u32; 32],
 }
 
 /// Streaming encoder: push frames, take bytes, finish.
@@ -121,6 +138,12 @@ pub struct Encoder {
     placement: Placement,
     pending_skip: u32,
     report: EncodeReport,
+    /// What the decoder holds for each BAP (index), after the planes written so far.
+    decoded: Vec<Option<i64>>,
+    /// Rate control: the BAPs to code in the period being encoded (`None`: all).
+    period_mask: Option<BapMask>,
+    /// Rate control: bits saved (positive) or overspent so far.
+    bucket: f64,
 }
 
 /// One coded BAP within a period.
@@ -145,6 +168,8 @@ struct Plan {
     wrapped: u64,
     overflow_cut: bool,
     quant_fallback: bool,
+    /// The decoder's value of each coded BAP after the plan's last frame.
+    finals: Vec<(BapId, i64)>,
 }
 
 impl Plan {
@@ -185,6 +210,9 @@ impl Encoder {
             placement: Placement::default(),
             pending_skip: 0,
             report: EncodeReport::default(),
+            decoded: vec![None; fba_core::NUM_BAPS + 1],
+            period_mask: None,
+            bucket: 0.0,
         })
     }
 
@@ -241,6 +269,22 @@ impl Encoder {
     }
 
     fn encode_period(&mut self, frames: &[BapFrame], is_last: bool) -> Result<(), EncodeError> {
+        if frames.is_empty() {
+            return Ok(());
+        }
+        match self.cfg.target_kbps {
+            Some(kbps) if self.period_mask.is_none() => {
+                self.encode_period_rate(frames, is_last, kbps)
+            }
+            _ => self.encode_period_plain(frames, is_last),
+        }
+    }
+
+    fn encode_period_plain(
+        &mut self,
+        frames: &[BapFrame],
+        is_last: bool,
+    ) -> Result<(), EncodeError> {
         let mut rest = frames;
         while !rest.is_empty() {
             let plan = self.plan(rest, is_last)?;
@@ -264,8 +308,9 @@ impl Encoder {
 
     /// Plans at `q`.
     fn plan_at(&self, frames: &[BapFrame], q: u8, is_last: bool) -> Result<Plan, EncodeError> {
-        let mask = *frames[0].mask();
-        let lmax = max_level(q);
+        let mask = self.coded_mask(&frames[0]);
+        let sc = self.cfg.scaling;
+        let lmax = sc.max_level(q);
         let mut overflow_cut = false;
         let mut clipped = 0u64;
         let mut wrapped = 0u64;
@@ -277,9 +322,9 @@ impl Encoder {
             .filter(|b| b.info().axis.is_translation())
             .collect();
         let out_of_reach = |p: &Placement| {
-            roots
-                .iter()
-                .any(|&b| quantise(first_value(frames, b) - p.offset(b), qstep(b, q)).abs() > lmax)
+            roots.iter().any(|&b| {
+                quantise(first_value(frames, b) - p.offset(b), sc.qstep(b, q)).abs() > lmax
+            })
         };
         if out_of_reach(&placement) {
             for &b in &roots {
@@ -292,7 +337,7 @@ impl Encoder {
         for g in &GROUPS {
             for id in mask.in_group(g) {
                 let off = placement.offset(id);
-                let qs = qstep(id, q);
+                let qs = sc.qstep(id, q);
                 let mut x: Vec<i64> = frames
                     .iter()
                     .map(|f| f.value_or_default(id) as i64 - off)
@@ -353,6 +398,11 @@ impl Encoder {
         for t in &mut tracks {
             t.x.truncate(len);
         }
+        let finals = tracks
+            .iter()
+            .zip(&rec)
+            .map(|(t, &r)| (t.id, r + placement.offset(t.id)))
+            .collect();
         Ok(Plan {
             bap_quant: q,
             tracks,
@@ -364,7 +414,22 @@ impl Encoder {
             wrapped,
             overflow_cut,
             quant_fallback: false,
+            finals,
         })
+    }
+
+    /// The BAPs coded for a period starting with `first`: what it holds, within the rate
+    /// controller's choice.
+    fn coded_mask(&self, first: &BapFrame) -> BapMask {
+        let mut m = *first.mask();
+        if let Some(pm) = &self.period_mask {
+            for id in first.mask().iter() {
+                if !pm.contains(id) {
+                    m.remove(id);
+                }
+            }
+        }
+        m
     }
 
     fn write_plan(
@@ -391,16 +456,20 @@ impl Encoder {
                 lo = lo.min(levels[i]);
                 hi = hi.max(levels[i]);
             }
-            let v = |need: i64| range_v_for(need, q).expect("levels are within max_level") as u8;
+            let sc = self.cfg.scaling;
+            let v = |need: i64| {
+                sc.range_v_for(need, q)
+                    .expect("levels are within max_level") as u8
+            };
             let s = t.id.slot();
             i_max[s] = v(l.max(0));
             i_min[s] = v((-l).max(0));
             p_max[s] = v(hi);
             p_min[s] = v(-lo);
-            let b = |vv: u8| crate::quant::range_bound(vv as u32, q);
+            let b = |vv: u8| sc.range_bound(vv as u32, q);
             bounds.push((-b(i_min[s]), b(i_max[s]), -b(p_min[s]), b(p_max[s])));
         }
-        let mask = *frames[0].mask();
+        let mask = self.coded_mask(&frames[0]);
         let header = IntraBapHeader {
             bap_quant: q,
             mask,
@@ -502,7 +571,150 @@ impl Encoder {
             self.pending_skip = 0;
             self.report.planes += 1;
         }
+        for &(id, v) in &plan.finals {
+            self.decoded[id.index() as usize] = Some(v);
+        }
         Ok(())
+    }
+
+    /// Rate control for one period (see [`EncoderConfig::target_kbps`]).
+    fn encode_period_rate(
+        &mut self,
+        frames: &[BapFrame],
+        is_last: bool,
+        kbps: f64,
+    ) -> Result<(), EncodeError> {
+        let seconds = frames.len() as f64 / self.cfg.frame_rate;
+        let share = kbps * 1000.0 * seconds;
+        // Carry what earlier periods saved or overspent, within one period's worth.
+        let budget = (share + self.bucket.clamp(-share, share)).max(0.0);
+        let saved = (self.cfg.bap_quant, self.cfg.skip_unchanged);
+        let weights = self.cfg.weights.clone();
+        let weight = |id: BapId| {
+            weights
+                .as_ref()
+                .and_then(|w| w.get(id.index() as usize))
+                .copied()
+                .unwrap_or(1.0) as f64
+        };
+        // How far each BAP strays, over the period, from what the decoder holds: a BAP that
+        // stays within half a step of it is left out (it costs nothing and loses nothing).
+        let strays: Vec<(BapId, i64)> = frames[0]
+            .mask()
+            .iter()
+            .map(|id| {
+                let held = self.decoded[id.index() as usize];
+                let d = frames.iter().map(|f| match held {
+                    Some(h) => (f.value_or_default(id) as i64 - h).abs(),
+                    None => i64::MAX / 4,
+                });
+                (id, d.max().unwrap_or(0))
+            })
+            .collect();
+        let stray = |id: BapId| strays.iter().find(|s| s.0 == id).map(|s| s.1).unwrap_or(0);
+        let scaling = self.cfg.scaling;
+        let moving = |q: u8| -> BapMask {
+            let mut m = BapMask::empty();
+            for &(id, d) in &strays {
+                if d > scaling.qstep(id, q) / 2 {
+                    m.insert(id);
+                }
+            }
+            m
+        };
+        let mut choice: Option<(u8, bool, BapMask)> = None;
+        // The finest quantiser that fits: the bits fall as bap_quant grows, so search by halves.
+        let (mut lo, mut hi) = (1u8, MAX_BAP_QUANT);
+        while lo <= hi {
+            let q = lo + (hi - lo) / 2;
+            let m = moving(q);
+            let bits = self.price(frames, is_last, q, false, &m)?;
+            if bits <= budget {
+                choice = Some((q, false, m));
+                if q == 1 {
+                    break;
+                }
+                hi = q - 1;
+            } else {
+                lo = q + 1;
+            }
+        }
+        if choice.is_none() {
+            // Below what bap_quant 31 reaches: skip held frames, then leave out the BAPs that
+            // matter least (weight × how far they move) until the period fits.
+            let mut m = moving(MAX_BAP_QUANT);
+            let mut order: Vec<BapId> = m.iter().collect();
+            order.sort_by(|a, b| {
+                (weight(*a) * stray(*a) as f64).total_cmp(&(weight(*b) * stray(*b) as f64))
+            });
+            let mut dropped = 0;
+            loop {
+                let bits = self.price(frames, is_last, MAX_BAP_QUANT, true, &m)?;
+                if bits <= budget || m.is_empty() {
+                    break;
+                }
+                let n = (m.count() / 4).max(1);
+                for id in order.iter().skip(dropped).take(n) {
+                    m.remove(*id);
+                }
+                dropped += n;
+            }
+            choice = Some((MAX_BAP_QUANT, true, m));
+        }
+        let (q, skip, m) = choice.expect("chosen above");
+        let start = self.w.bit_pos();
+        self.cfg.bap_quant = q;
+        self.cfg.skip_unchanged = skip;
+        self.period_mask = Some(m);
+        let res = self.encode_period_plain(frames, is_last);
+        self.period_mask = None;
+        (self.cfg.bap_quant, self.cfg.skip_unchanged) = saved;
+        res?;
+        self.report.rate_quants[q as usize] += 1;
+        self.bucket += share - (self.w.bit_pos() - start) as f64;
+        Ok(())
+    }
+
+    /// Bits a period would take with these choices: encodes it, measures, rolls back.
+    fn price(
+        &mut self,
+        frames: &[BapFrame],
+        is_last: bool,
+        q: u8,
+        skip: bool,
+        mask: &BapMask,
+    ) -> Result<f64, EncodeError> {
+        let checkpoint = (
+            self.w.bit_pos(),
+            self.pending_skip,
+            self.placement,
+            self.report,
+            self.cfg.bap_quant,
+            self.cfg.skip_unchanged,
+        );
+        let decoded = self.decoded.clone();
+        self.cfg.bap_quant = q;
+        self.cfg.skip_unchanged = skip;
+        self.period_mask = Some(*mask);
+        let res = self.encode_period_plain(frames, is_last);
+        let bits = (self.w.bit_pos() - checkpoint.0) as f64;
+        self.w.truncate(checkpoint.0);
+        (
+            self.pending_skip,
+            self.placement,
+            self.report,
+            self.cfg.bap_quant,
+            self.cfg.skip_unchanged,
+        ) = (
+            checkpoint.1,
+            checkpoint.2,
+            checkpoint.3,
+            checkpoint.4,
+            checkpoint.5,
+        );
+        self.decoded = decoded;
+        self.period_mask = None;
+        res.map(|_| bits)
     }
 }
 

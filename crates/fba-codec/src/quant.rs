@@ -69,9 +69,65 @@ pub fn range_v_for(need: i64, bap_quant: u8) -> Option<u32> {
     (0..=MAX_RANGE_V).find(|&v| range_bound(v, bap_quant) >= need)
 }
 
+/// How the global quantiser scales the per-BAP steps.
+///
+/// [`QuantScaling::Standard`] is the stream's: `bap_quant` maps through [`BAP_PRED_SCALE`].
+/// [`QuantScaling::Linear`] is the paper's (Capin & Thalmann: `Quantum(i) ·
+/// Global_Quantization_Value`), kept as an encoder experiment for the comparison of its Figure 4
+/// (DECISIONS §1): its streams carry `bap_quant = Q` but are scaled by `Q`, so a standard decoder
+/// does not reconstruct them; only their sizes are meaningful.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum QuantScaling {
+    /// `bap_pred_scale[bap_quant]`.
+    #[default]
+    Standard,
+    /// `bap_quant` itself (linear).
+    Linear,
+}
+
+impl QuantScaling {
+    /// The scale factor of the steps at `bap_quant` (0: unquantised).
+    pub fn scale(self, bap_quant: u8) -> u32 {
+        match self {
+            QuantScaling::Standard => BAP_PRED_SCALE[bap_quant as usize],
+            QuantScaling::Linear => bap_quant as u32,
+        }
+    }
+
+    /// The step of `bap` at `bap_quant`.
+    pub fn qstep(self, bap: BapId, bap_quant: u8) -> i64 {
+        bap.info().step as i64 * self.scale(bap_quant) as i64
+    }
+
+    /// The range bound, in levels, of the 5-bit value `v`.
+    pub fn range_bound(self, v: u32, bap_quant: u8) -> i64 {
+        (v * RANGE_DELTA / self.scale(bap_quant).max(1)) as i64
+    }
+
+    /// The largest level magnitude any range holds.
+    pub fn max_level(self, bap_quant: u8) -> i64 {
+        self.range_bound(MAX_RANGE_V, bap_quant)
+    }
+
+    /// The smallest `v` covering a level magnitude `need`.
+    pub fn range_v_for(self, need: i64, bap_quant: u8) -> Option<u32> {
+        (0..=MAX_RANGE_V).find(|&v| self.range_bound(v, bap_quant) >= need)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scalings_agree_with_the_plain_functions() {
+        let b = BapId::new(38).unwrap();
+        for q in 0..=31u8 {
+            assert_eq!(QuantScaling::Standard.qstep(b, q), qstep(b, q));
+            assert_eq!(QuantScaling::Standard.max_level(q), max_level(q));
+            assert_eq!(QuantScaling::Linear.qstep(b, q), 170 * q as i64);
+        }
+    }
 
     #[test]
     fn quantiser_rule() {
