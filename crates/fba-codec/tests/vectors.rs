@@ -108,8 +108,7 @@ fn encoder_reproduces_every_vector_with_its_options() {
             frame_rate: input.frame_rate,
             plane_start_codes: opts["plane_start_codes"].as_bool().unwrap_or(true),
             skip_unchanged: opts["use_skip"].as_bool().unwrap_or(false),
-            mask: None,
-            scaling: Default::default(),
+            ..Default::default()
         };
         let (ours, _) = encode(&input.frames, &cfg).unwrap();
         let theirs = std::fs::read(dir().join(format!("{name}.fba"))).unwrap();
