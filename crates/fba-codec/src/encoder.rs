@@ -144,6 +144,8 @@ pub struct Encoder {
     period_mask: Option<BapMask>,
     /// Rate control: bits saved (positive) or overspent so far.
     bucket: f64,
+    /// Rate control: the quantiser of the last period.
+    last_rate_quant: u8,
 }
 
 /// One coded BAP within a period.
@@ -213,6 +215,7 @@ impl Encoder {
             decoded: vec![None; fba_core::NUM_BAPS + 1],
             period_mask: None,
             bucket: 0.0,
+            last_rate_quant: 8,
         })
     }
 
@@ -623,20 +626,28 @@ impl Encoder {
             m
         };
         let mut choice: Option<(u8, bool, BapMask)> = None;
-        // The finest quantiser that fits: the bits fall as bap_quant grows, so search by halves.
-        let (mut lo, mut hi) = (1u8, MAX_BAP_QUANT);
-        while lo <= hi {
-            let q = lo + (hi - lo) / 2;
-            let m = moving(q);
-            let bits = self.price(frames, is_last, q, false, &m)?;
-            if bits <= budget {
-                choice = Some((q, false, m));
-                if q == 1 {
+        // The finest quantiser that fits (bits fall as bap_quant grows). Motion changes slowly,
+        // so start from the last period's choice and walk: usually two or three pricings.
+        let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
+        let m = moving(start);
+        if self.price(frames, is_last, start, false, &m)? <= budget {
+            choice = Some((start, false, m));
+            let mut q = start;
+            while q > 1 {
+                let m = moving(q - 1);
+                if self.price(frames, is_last, q - 1, false, &m)? > budget {
                     break;
                 }
-                hi = q - 1;
-            } else {
-                lo = q + 1;
+                q -= 1;
+                choice = Some((q, false, m));
+            }
+        } else {
+            for q in start + 1..=MAX_BAP_QUANT {
+                let m = moving(q);
+                if self.price(frames, is_last, q, false, &m)? <= budget {
+                    choice = Some((q, false, m));
+                    break;
+                }
             }
         }
         if choice.is_none() {
@@ -662,6 +673,7 @@ impl Encoder {
             choice = Some((MAX_BAP_QUANT, true, m));
         }
         let (q, skip, m) = choice.expect("chosen above");
+        self.last_rate_quant = q;
         let start = self.w.bit_pos();
         self.cfg.bap_quant = q;
         self.cfg.skip_unchanged = skip;
