@@ -4,6 +4,7 @@
 //! the position), 2 for internal errors.
 
 mod commands;
+mod corpus;
 mod motion;
 
 use clap::{Parser, Subcommand};
@@ -101,15 +102,30 @@ enum Command {
         bvh: BvhArgs,
     },
     /// Encode and decode a motion and report size and error (virtual vertices, object space).
+    ///
+    /// With --corpus DIR: every .bvh and .bap file under DIR against the baselines of
+    /// docs/EVALUATION.md (raw floats, the paper's masked floats, plain MPEG-4, zstd -19 and
+    /// xz -9 of the text, fba's default, a bap_quant sweep, rate-control targets and the
+    /// entropy floor), per clip and in total.
     Eval {
-        /// Input .bvh or .bap file.
-        input: PathBuf,
-        /// Global quantiser bap_quant.
+        /// Input .bvh or .bap file (not with --corpus).
+        #[arg(required_unless_present = "corpus", conflicts_with = "corpus")]
+        input: Option<PathBuf>,
+        /// Evaluate every .bvh and .bap file under this directory (recursively) with every
+        /// baseline; files that cannot be read or retargeted are skipped with a note.
+        #[arg(long, value_name = "DIR")]
+        corpus: Option<PathBuf>,
+        /// Global quantiser bap_quant (with --corpus: of fba_default, plain_mpeg4 and
+        /// entropy_floor).
         #[arg(short, long, default_value_t = fba_codec::DEFAULT_BAP_QUANT, value_parser = clap::value_parser!(u8).range(0..=31))]
         quant: u8,
-        /// Print one JSON object instead of text.
+        /// Print JSON instead of text (with --corpus: one object per line per clip and method,
+        /// then one total per method).
         #[arg(long)]
         json: bool,
+        /// With --corpus: write rd.svg, rd_max.svg (error against kbit/s) and summary.md here.
+        #[arg(long, value_name = "DIR", requires = "corpus")]
+        report: Option<PathBuf>,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -244,10 +260,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => commands::convert(&input, &output, bdp.as_deref(), &bvh.input()),
         Command::Eval {
             input,
+            corpus,
             quant,
             json,
+            report,
             bvh,
-        } => commands::eval(&input, quant, json, &bvh.input()),
+        } => match (corpus, input) {
+            (Some(dir), _) => corpus::eval_corpus(&corpus::CorpusOptions {
+                dir: &dir,
+                quant,
+                json,
+                report: report.as_deref(),
+                bvh: &bvh.input(),
+            }),
+            // clap drops `requires` when the input, which conflicts with --corpus, is given.
+            (None, Some(_)) if report.is_some() => anyhow::bail!("--report needs --corpus DIR"),
+            (None, Some(input)) => commands::eval(&input, quant, json, &bvh.input()),
+            (None, None) => anyhow::bail!("fba eval: give an input file or --corpus DIR"),
+        },
         Command::Snapshot {
             input,
             output,

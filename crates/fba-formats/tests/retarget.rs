@@ -436,3 +436,45 @@ fn natural_knee_bend_keeps_the_thigh_untwisted() {
         "shin backward: {shin} thigh {thigh}"
     );
 }
+
+/// Generic / CMU-BVH names (`LeftUpLeg`, …) and ASF names (`lfemur`, …) map like Mixamo's.
+#[test]
+fn generic_and_asf_names_map_every_joint() {
+    let asf = [
+        ("Hips", "root"),
+        ("Spine", "lowerback"),
+        ("Spine1", "upperback"),
+        ("Spine2", "thorax"),
+        ("Neck", "lowerneck"),
+        ("Head", "head"),
+        ("LeftShoulder", "lclavicle"),
+        ("LeftArm", "lhumerus"),
+        ("LeftForeArm", "lradius"),
+        ("LeftHand", "lwrist"),
+        ("RightShoulder", "rclavicle"),
+        ("RightArm", "rhumerus"),
+        ("RightForeArm", "rradius"),
+        ("RightHand", "rwrist"),
+        ("LeftUpLeg", "lfemur"),
+        ("LeftLeg", "ltibia"),
+        ("LeftFoot", "lfoot"),
+        ("LeftToeBase", "ltoes"),
+        ("RightUpLeg", "rfemur"),
+        ("RightLeg", "rtibia"),
+        ("RightFoot", "rfoot"),
+        ("RightToeBase", "rtoes"),
+    ];
+    for use_asf in [false, true] {
+        let mut src = tpose_rig(20);
+        for j in &mut src.joints {
+            let generic = j.name.trim_start_matches("mixamorig:").to_string();
+            j.name = if use_asf { asf.iter().find(|(g, _)| *g == generic).unwrap().1.to_string() } else { generic };
+        }
+        let r = bvh_to_bap(&src, &RetargetOptions::default()).unwrap();
+        assert_eq!(r.report.mapped.len(), 22, "{:?} unmapped {:?}", r.report.rig, r.report.unmapped_source);
+        assert!(r.report.max_position_error_cm < BOUND_CM, "{}", r.report.max_position_error_cm);
+        if use_asf {
+            assert_eq!(r.report.rig, "CMU/ASF names");
+        }
+    }
+}
