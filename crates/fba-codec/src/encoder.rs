@@ -198,7 +198,14 @@ impl Encoder {
         let period = match cfg.intra_period {
             Some(0) => return Err(EncodeError::Config("intra period 0".into())),
             Some(p) => p as usize,
-            None => cfg.frame_rate.ceil().max(1.0) as usize,
+            // At low rates an intra plane a second would eat the budget: space them out.
+            None => {
+                let seconds = match cfg.target_kbps {
+                    Some(k) if k < 3.0 => 2.0,
+                    _ => 1.0,
+                };
+                (cfg.frame_rate * seconds).ceil().max(1.0) as usize
+            }
         };
         let mut w = BitWriter::new();
         w.write_start_code_aligned(start_code::FBA_OBJECT);
@@ -650,9 +657,31 @@ impl Encoder {
                 }
             }
         }
+        // Below what bap_quant 31 reaches: code every k-th frame and repeat it in between
+        // (skipped frames cost a few bits each), for k up to a third of a second; only then
+        // leave out the BAPs that matter least (weight × how far they move).
+        let mut held: Option<Vec<BapFrame>> = None;
         if choice.is_none() {
-            // Below what bap_quant 31 reaches: skip held frames, then leave out the BAPs that
-            // matter least (weight × how far they move) until the period fits.
+            let m = moving(MAX_BAP_QUANT);
+            let max_k = ((self.cfg.frame_rate / 3.0).round() as usize).max(2);
+            for k in [2usize, 3, 4, 6, 8, 12, 16, 24, 32]
+                .into_iter()
+                .filter(|&k| k <= max_k)
+            {
+                let sub = subsample(frames, k, is_last);
+                if self.price(&sub, is_last, MAX_BAP_QUANT, true, &m)? <= budget {
+                    choice = Some((MAX_BAP_QUANT, true, m));
+                    held = Some(sub);
+                    break;
+                }
+            }
+        }
+        if choice.is_none() {
+            let sub = subsample(
+                frames,
+                ((self.cfg.frame_rate / 3.0).round() as usize).max(2),
+                is_last,
+            );
             let mut m = moving(MAX_BAP_QUANT);
             let mut order: Vec<BapId> = m.iter().collect();
             order.sort_by(|a, b| {
@@ -660,7 +689,7 @@ impl Encoder {
             });
             let mut dropped = 0;
             loop {
-                let bits = self.price(frames, is_last, MAX_BAP_QUANT, true, &m)?;
+                let bits = self.price(&sub, is_last, MAX_BAP_QUANT, true, &m)?;
                 if bits <= budget || m.is_empty() {
                     break;
                 }
@@ -671,8 +700,10 @@ impl Encoder {
                 dropped += n;
             }
             choice = Some((MAX_BAP_QUANT, true, m));
+            held = Some(sub);
         }
         let (q, skip, m) = choice.expect("chosen above");
+        let frames = held.as_deref().unwrap_or(frames);
         self.last_rate_quant = q;
         let start = self.w.bit_pos();
         self.cfg.bap_quant = q;
@@ -758,6 +789,24 @@ fn emulates_start_code(w: &BitWriter, start: u64) -> bool {
         r.seek(start % 8);
         matches!(start_code::probe(&r), Ok(Some(_)))
     })
+}
+
+/// The frames with every frame but each `k`-th (and the stream's last) replaced by the frame
+/// before it, so that the encoder codes them as skipped frames (repeats).
+fn subsample(frames: &[BapFrame], k: usize, is_last: bool) -> Vec<BapFrame> {
+    let mut out: Vec<BapFrame> = Vec::with_capacity(frames.len());
+    for (t, f) in frames.iter().enumerate() {
+        let keep = t % k == 0 || (is_last && t + 1 == frames.len());
+        match out.last() {
+            Some(prev) if !keep => {
+                let mut g = prev.clone();
+                g.number = f.number;
+                out.push(g);
+            }
+            _ => out.push(f.clone()),
+        }
+    }
+    out
 }
 
 fn first_value(frames: &[BapFrame], b: BapId) -> i64 {
