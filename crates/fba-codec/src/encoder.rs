@@ -201,7 +201,7 @@ impl Encoder {
             // At low rates an intra plane a second would eat the budget: space them out.
             None => {
                 let seconds = match cfg.target_kbps {
-                    Some(k) if k < 3.0 => 2.0,
+                    Some(k) if k < 2.0 => 2.0,
                     _ => 1.0,
                 };
                 (cfg.frame_rate * seconds).ceil().max(1.0) as usize
