@@ -16,10 +16,10 @@ use crate::arith::{AdaptiveModel, ArithDecoder, SegmentError, UniformModel};
 use crate::error::DecodeError;
 use crate::limits::Limits;
 use crate::placement::{self, Placement, UserData};
-use crate::quant::{dequantise, qstep, range_bound};
+use crate::quant::{qstep, range_bound};
 use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeKind, TimeCode};
-use fba_core::bits::{BitReader, EndOfData, start_code};
-use fba_core::{BapFrame, BapId, BapMask, GROUPS};
+use fba_core::bits::{BitReader, EndOfData, SegmentEnd, start_code};
+use fba_core::{BapFrame, BapId, BapMask, GROUPS, NUM_BAPS};
 use std::io::Read;
 
 /// What one call of [`StreamingDecoder::update`] produced.
@@ -73,18 +73,27 @@ pub struct IntraInfo {
     pub time_code: Option<TimeCode>,
 }
 
-/// Decoding state of one coded BAP (allocated only for coded BAPs).
+/// Decoding state of one coded BAP (allocated only for coded BAPs), in coding order like
+/// [`IntraInfo::ranges`], which holds its ranges.
+///
+/// Laid out for the P-plane loop, which touches every coded BAP once per plane: the step is
+/// looked up once per intra plane and the placement offset once per placement record, and the
+/// plane's new value and symbol wait here until the whole plane has decoded (so that an error
+/// changes nothing).
 #[derive(Clone, Debug)]
 struct CodedBap {
     id: BapId,
-    qstep: i64,
-    i_min: i64,
-    i_max: i64,
+    /// The current placement offset of this BAP (DECISIONS §1b; 0 but for the root translations).
+    offset: i64,
+    /// `max(qstep, 1)`: a level times this is its value (`qstep` 0 codes values as levels).
+    step: i64,
     p_min: i64,
-    p_max: i64,
     model: AdaptiveModel,
     /// Decoder-side reconstruction, before any placement offset.
     value: i64,
+    /// The value and symbol of the P plane being decoded (valid once it has decoded).
+    next_value: i64,
+    next_symbol: u32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -162,9 +171,11 @@ pub struct StreamingDecoder {
     next_number: u64,
     pending_repeats: u32,
     pending_plane: Option<PlaneInfo>,
+    /// Whether the pending plane's values are already in `current` (a plane with no skipped
+    /// frames before it writes them as it commits).
+    pending_applied: bool,
     stats: StreamStats,
     failed: Option<String>,
-    scratch: Vec<u16>,
 }
 
 impl Default for StreamingDecoder {
@@ -201,9 +212,9 @@ impl StreamingDecoder {
             next_number: 0,
             pending_repeats: 0,
             pending_plane: None,
+            pending_applied: false,
             stats: StreamStats::default(),
             failed: None,
-            scratch: Vec::new(),
         }
     }
 
@@ -314,7 +325,6 @@ impl StreamingDecoder {
                 .iter()
                 .map(|b| b.model.heap_bytes())
                 .sum::<usize>()
-            + self.scratch.capacity() * 2
     }
 
     fn fail(&mut self, e: DecodeError) -> DecodeError {
@@ -353,7 +363,9 @@ impl StreamingDecoder {
                 return self.emit(None);
             }
             if let Some(p) = self.pending_plane.take() {
-                self.apply_values();
+                if !self.pending_applied {
+                    self.apply_values();
+                }
                 return self.emit(Some(p));
             }
             match self.phase {
@@ -467,6 +479,9 @@ impl StreamingDecoder {
         match placement::parse(&window[..len]) {
             Ok(UserData::Placement(p)) => {
                 self.placement = p;
+                for b in &mut self.baps {
+                    b.offset = p.offset(b.id);
+                }
                 self.stats.placements += 1;
             }
             Ok(UserData::Other) => self.stats.user_data_skipped += 1,
@@ -509,43 +524,11 @@ impl StreamingDecoder {
                 bit: base + at,
             });
         }
+        // Frames skipped before the plane repeat the current frame: only without them may the
+        // plane write its values into it right away.
+        self.pending_applied = false;
         if header.is_intra {
-            let intra = IntraBapHeader::read(&mut r, base)?;
-            let (baps, info) = self.intra_state(&intra, base + r.pos())?;
-            let mut baps = baps;
-            // Intra values: uniform models over the intra range (DECISIONS §9 *Models*).
-            let seg_at = base + r.pos();
-            let mut dec = ArithDecoder::start(&mut r).map_err(|e| trunc(e, base))?;
-            for b in baps.iter_mut() {
-                let n = (b.i_max - b.i_min + 1) as u32;
-                let k = dec
-                    .decode(&mut r, &UniformModel::new(n))
-                    .map_err(|e| seg_err(e, base, seg_at))?;
-                b.value = dequantise(k as i64 + b.i_min, b.qstep);
-            }
-            let end = dec.finish(&mut r);
-            if let Some(p) = end.stuffing_violation_at {
-                return Err(DecodeError::malformed_because(
-                    "arithmetic segment",
-                    base + p,
-                    "0 where a stuffing 1 must follow 22 zeros".into(),
-                ));
-            }
-            for b in &baps {
-                check_value(b, &self.placement, base + end.end_pos)?;
-            }
-            // Commit.
-            self.baps = baps;
-            self.intra = Some(IntraInfo {
-                time_code: header.time_code,
-                ..info
-            });
-            if header.frame_rate.is_some() {
-                self.frame_rate = header.frame_rate;
-            }
-            self.stats.intra_planes += 1;
-            self.scratch.clear();
-            self.scratch.reserve(self.baps.len());
+            self.intra_plane(&mut r, &header, base)?;
         } else {
             if self.intra.is_none() {
                 return Err(DecodeError::malformed_because(
@@ -554,38 +537,7 @@ impl StreamingDecoder {
                     "a P plane before the first intra plane".into(),
                 ));
             }
-            let seg_at = base + r.pos();
-            let mut dec = ArithDecoder::start(&mut r).map_err(|e| trunc(e, base))?;
-            self.scratch.clear();
-            for b in &self.baps {
-                let k = dec
-                    .decode(&mut r, &b.model)
-                    .map_err(|e| seg_err(e, base, seg_at))?;
-                self.scratch.push(k as u16);
-            }
-            let end = dec.finish(&mut r);
-            if let Some(p) = end.stuffing_violation_at {
-                return Err(DecodeError::malformed_because(
-                    "arithmetic segment",
-                    base + p,
-                    "0 where a stuffing 1 must follow 22 zeros".into(),
-                ));
-            }
-            for (b, &k) in self.baps.iter().zip(&self.scratch) {
-                let v = b.value + dequantise(k as i64 + b.p_min, b.qstep);
-                if !fits(v + self.placement.offset(b.id)) {
-                    return Err(DecodeError::malformed_because(
-                        "bap value",
-                        base + end.end_pos,
-                        format!("{} reconstructs to {v}, beyond 32 bits", b.id),
-                    ));
-                }
-            }
-            // Commit: adapt the models after the plane (each is used once per plane).
-            for (b, &k) in self.baps.iter_mut().zip(&self.scratch) {
-                b.value += dequantise(k as i64 + b.p_min, b.qstep);
-                b.model.update(k as usize);
-            }
+            self.p_plane(&mut r, base, header.skip_frames == 0)?;
         }
         self.pos = r.pos();
         self.stats.planes += 1;
@@ -603,30 +555,151 @@ impl StreamingDecoder {
         Ok(())
     }
 
-    /// Builds the per-BAP state of a new intra plane (ranges from the header or kept in level
-    /// units from the previous intra plane, DECISIONS §9 *Ranges*).
-    fn intra_state(&self, h: &IntraBapHeader, bit: u64) -> Step<(Vec<CodedBap>, IntraInfo)> {
+    /// An intra plane after its plane header: the intra BAP header, the intra values, then the
+    /// commit of the new per-BAP state (models reset over the new P ranges, in the old memory).
+    fn intra_plane(&mut self, r: &mut BitReader<'_>, header: &PlaneHeader, base: u64) -> Step<()> {
+        let intra = IntraBapHeader::read(r, base)?;
+        let info = self.intra_ranges(&intra, base + r.pos())?;
+        let q = info.bap_quant;
+        // Intra values: uniform models over the intra range (DECISIONS §9 *Models*).
+        let seg_at = base + r.pos();
+        let mut dec = ArithDecoder::start(r).map_err(|e| trunc(e, base))?;
+        let mut values = Vec::with_capacity(info.ranges.len());
+        for &(id, [i_min, i_max, ..]) in &info.ranges {
+            let n = (i_max - i_min + 1) as u32;
+            let k = dec
+                .decode(r, &UniformModel::new(n))
+                .map_err(|e| seg_err(e, base, seg_at))?;
+            values.push((k as i64 + i_min) * qstep(id, q).max(1));
+        }
+        let end = dec.finish(r);
+        stuffing_error(&end, base)?;
+        for (&(id, _), &v) in info.ranges.iter().zip(&values) {
+            if !fits(v + self.placement.offset(id)) {
+                return Err(DecodeError::malformed_because(
+                    "bap value",
+                    base + end.end_pos,
+                    format!("{id} reconstructs beyond 32 bits"),
+                ));
+            }
+        }
+        // Commit, reusing the old state's memory (its models' tables in particular).
+        self.baps.truncate(info.ranges.len());
+        self.baps.reserve_exact(info.ranges.len() - self.baps.len());
+        for (i, (&(id, [.., p_min, p_max]), &value)) in info.ranges.iter().zip(&values).enumerate()
+        {
+            let n = (p_max - p_min + 1) as u32;
+            let (step, offset) = (qstep(id, q).max(1), self.placement.offset(id));
+            match self.baps.get_mut(i) {
+                Some(b) => {
+                    b.model.reset(n);
+                    (b.id, b.offset, b.step, b.p_min) = (id, offset, step, p_min);
+                    (b.value, b.next_value, b.next_symbol) = (value, value, 0);
+                }
+                None => self.baps.push(CodedBap {
+                    id,
+                    offset,
+                    step,
+                    p_min,
+                    model: AdaptiveModel::new(n),
+                    value,
+                    next_value: value,
+                    next_symbol: 0,
+                }),
+            }
+        }
+        self.intra = Some(IntraInfo {
+            time_code: header.time_code,
+            ..info
+        });
+        if header.frame_rate.is_some() {
+            self.frame_rate = header.frame_rate;
+        }
+        self.stats.intra_planes += 1;
+        Ok(())
+    }
+
+    /// A P plane after its plane header: one symbol per coded BAP, then, once the segment and
+    /// every value have checked out, the new values and the model updates (and the values into
+    /// the output frame when `apply`).
+    ///
+    /// Not inlined: in a function of its own the decoding loop gets the registers to itself
+    /// (fewer spills, BENCHMARKS.md *Codec speed and state*).
+    #[inline(never)]
+    fn p_plane(&mut self, r: &mut BitReader<'_>, base: u64, apply: bool) -> Step<()> {
+        let seg_at = base + r.pos();
+        let mut dec = ArithDecoder::start(r).map_err(|e| trunc(e, base))?;
+        let mut overflow = false;
+        // A local copy, which the compiler keeps in registers through the loop.
+        let mut bits = r.clone();
+        for b in self.baps.iter_mut() {
+            let k = dec
+                .decode(&mut bits, &b.model)
+                .map_err(|e| seg_err(e, base, seg_at))?;
+            let v = b.value + (k as i64 + b.p_min) * b.step;
+            b.next_value = v;
+            b.next_symbol = k as u32;
+            overflow |= !fits(v + b.offset);
+        }
+        *r = bits;
+        let end = dec.finish(r);
+        stuffing_error(&end, base)?;
+        if overflow {
+            // The first BAP in coding order that overflowed.
+            let too_big = |b: &&CodedBap| !fits(b.next_value + b.offset);
+            if let Some(b) = self.baps.iter().find(too_big) {
+                return Err(DecodeError::malformed_because(
+                    "bap value",
+                    base + end.end_pos,
+                    format!("{} reconstructs to {}, beyond 32 bits", b.id, b.next_value),
+                ));
+            }
+        }
+        // Commit: adapt the models after the plane (each is used once per plane).
+        for b in self.baps.iter_mut() {
+            b.value = b.next_value;
+            b.model.update(b.next_symbol as usize);
+            if apply {
+                self.current.set(b.id, (b.value + b.offset) as i32);
+            }
+        }
+        self.pending_applied = apply;
+        Ok(())
+    }
+
+    /// The ranges of a new intra plane, per coded BAP in coding order: from the header, or kept
+    /// in level units from the previous intra plane (DECISIONS §9 *Ranges*).
+    fn intra_ranges(&self, h: &IntraBapHeader, bit: u64) -> Step<IntraInfo> {
         let q = h.bap_quant;
-        let mut baps = Vec::with_capacity(h.mask.count());
+        // The bound of each 5-bit range value at this quantiser.
+        let bounds: [i64; 32] = std::array::from_fn(|v| range_bound(v as u32, q));
+        // Where each BAP of the previous intra plane is in its ranges, when a set is not sent.
+        let old: &[(BapId, [i64; 4])] = self.intra.as_ref().map_or(&[], |i| &i.ranges);
+        let mut prev_at = [u16::MAX; NUM_BAPS];
+        if h.ranges.iter().any(Option::is_none) {
+            for (i, (id, _)) in old.iter().enumerate() {
+                prev_at[id.slot()] = i as u16;
+            }
+        }
         let mut ranges = Vec::with_capacity(h.mask.count());
         for g in &GROUPS {
             for id in h.mask.in_group(g) {
-                let prev = self.baps.iter().find(|b| b.id == id);
+                let prev = old.get(prev_at[id.slot()] as usize).map(|(_, r)| r);
                 let pick = |kind: RangeKind| -> Step<i64> {
                     match &h.ranges[kind as usize] {
                         Some(set) => {
-                            let bound = range_bound(set[id.slot()] as u32, q);
+                            let bound = bounds[usize::from(set[id.slot()] & 31)];
                             Ok(match kind {
                                 RangeKind::IntraMin | RangeKind::InterMin => -bound,
                                 _ => bound,
                             })
                         }
                         None => match prev {
-                            Some(p) => Ok(match kind {
-                                RangeKind::IntraMax => p.i_max,
-                                RangeKind::IntraMin => p.i_min,
-                                RangeKind::InterMax => p.p_max,
-                                RangeKind::InterMin => p.p_min,
+                            Some(&[i_min, i_max, p_min, p_max]) => Ok(match kind {
+                                RangeKind::IntraMax => i_max,
+                                RangeKind::IntraMin => i_min,
+                                RangeKind::InterMax => p_max,
+                                RangeKind::InterMin => p_min,
                             }),
                             None => Err(DecodeError::Unsupported {
                                 what: "a range set that is not sent for a BAP with no earlier range (the standard's default ranges are not available)",
@@ -638,32 +711,20 @@ impl StreamingDecoder {
                 let (i_min, i_max) = (pick(RangeKind::IntraMin)?, pick(RangeKind::IntraMax)?);
                 let (p_min, p_max) = (pick(RangeKind::InterMin)?, pick(RangeKind::InterMax)?);
                 ranges.push((id, [i_min, i_max, p_min, p_max]));
-                baps.push(CodedBap {
-                    id,
-                    qstep: qstep(id, q),
-                    i_min,
-                    i_max,
-                    p_min,
-                    p_max,
-                    model: AdaptiveModel::new((p_max - p_min + 1) as u32),
-                    value: 0,
-                });
             }
         }
-        let info = IntraInfo {
+        Ok(IntraInfo {
             bap_quant: q,
             mask: h.mask,
             ranges,
             suggested_gender: h.suggested_gender,
             time_code: None,
-        };
-        Ok((baps, info))
+        })
     }
 
     fn apply_values(&mut self) {
         for b in &self.baps {
-            self.current
-                .set(b.id, (b.value + self.placement.offset(b.id)) as i32);
+            self.current.set(b.id, (b.value + b.offset) as i32);
         }
     }
 }
@@ -672,15 +733,14 @@ fn fits(v: i64) -> bool {
     i32::try_from(v).is_ok()
 }
 
-fn check_value(b: &CodedBap, p: &Placement, bit: u64) -> Step<()> {
-    if fits(b.value + p.offset(b.id)) {
-        Ok(())
-    } else {
-        Err(DecodeError::malformed_because(
-            "bap value",
-            bit,
-            format!("{} reconstructs beyond 32 bits", b.id),
-        ))
+fn stuffing_error(end: &SegmentEnd, base: u64) -> Step<()> {
+    match end.stuffing_violation_at {
+        Some(p) => Err(DecodeError::malformed_because(
+            "arithmetic segment",
+            base + p,
+            "0 where a stuffing 1 must follow 22 zeros".into(),
+        )),
+        None => Ok(()),
     }
 }
 

@@ -7,7 +7,7 @@
 use crate::error::DecodeError;
 use crate::quant::{MAX_BAP_QUANT, MAX_RANGE_V};
 use fba_core::bits::{BitReader, BitWriter, EndOfData};
-use fba_core::{BapMask, GROUPS, NUM_GROUPS};
+use fba_core::{BapGroup, BapMask, GROUPS, NUM_GROUPS};
 
 /// `fba_object_mask` bit for FAPs (value 1).
 pub const PARAMSET_FAP: u32 = 1;
@@ -271,7 +271,268 @@ pub mod mask_type {
 
 impl IntraBapHeader {
     /// Reads the header. `base` is the absolute bit offset of the reader's data.
+    ///
+    /// Reads a group's marker and mask type, its mask bits, and a range set's marker with the
+    /// values up to the next marker, each as one field; when such a read runs out of data, the
+    /// group or chunk is read again field by field, so that errors name the same element and
+    /// bit as reading every field on its own.
     pub fn read(r: &mut BitReader<'_>, base: u64) -> Result<IntraBapHeader, DecodeError> {
+        let at = |r: &BitReader<'_>| base + r.pos();
+        let bap_quant = r.read_bits_leq32(5).map_err(end("bap_quant"))? as u8;
+        let mut mask = BapMask::empty();
+        for g in &GROUPS {
+            let m_at = at(r);
+            let Ok(head) = r.read_bits_leq32(3) else {
+                read_group_mask(r, base, g, &mut mask)?;
+                continue;
+            };
+            if head >> 2 == 0 {
+                return Err(marker_before_mask_type(g, m_at));
+            }
+            match head & 3 {
+                mask_type::NONE => {}
+                mask_type::SOME => {
+                    let n = g.members.len() as u32;
+                    let Ok(bits) = r.read_bits_leq32(n) else {
+                        read_mask_bits(r, g, &mut mask)?;
+                        continue;
+                    };
+                    for (i, &b) in g.members.iter().enumerate() {
+                        if bits >> (n - 1 - i as u32) & 1 != 0 {
+                            mask.insert(b);
+                        }
+                    }
+                }
+                mask_type::ALL => {
+                    for &b in g.members {
+                        mask.insert(b);
+                    }
+                }
+                _ => return Err(reserved_mask_type(g, m_at + 1)),
+            }
+        }
+        let suggested_gender = r.read_bit().map_err(end("suggested_gender"))?;
+        let ct_at = at(r);
+        let coding_type = r.read_bit().map_err(end("coding_type"))? as u8;
+        if coding_type == 1 {
+            return Err(DecodeError::Unsupported {
+                what: "DCT segment mode (coding_type 1)",
+                bit: ct_at,
+            });
+        }
+        let mut flags = [false; 4];
+        for f in &mut flags {
+            *f = r.read_bit().map_err(end("is_new_range"))?;
+        }
+        let mut ranges: [Option<Box<RangeSet>>; 4] = Default::default();
+        let chunks = if flags.contains(&true) {
+            range_chunks(&mask)
+        } else {
+            Vec::new()
+        };
+        for (set, &flag) in ranges.iter_mut().zip(flags.iter()) {
+            if !flag {
+                continue;
+            }
+            let mut values = Box::new([0u8; fba_core::NUM_BAPS]);
+            for c in &chunks {
+                let m_at = at(r);
+                let n = 1 + 5 * c.count as u32;
+                let Ok(bits) = r.read_bits_leq32(n) else {
+                    read_range_chunk(r, base, c, &mut values)?;
+                    continue;
+                };
+                if bits >> (n - 1) == 0 {
+                    return Err(marker_in_range_set(c.group, m_at));
+                }
+                for (i, &slot) in c.slots[..c.count as usize].iter().enumerate() {
+                    values[slot as usize] =
+                        (bits >> (5 * (c.count as u32 - 1 - i as u32)) & 31) as u8;
+                }
+            }
+            *set = Some(values);
+        }
+        debug_assert!(bap_quant <= MAX_BAP_QUANT);
+        Ok(IntraBapHeader {
+            bap_quant,
+            mask,
+            suggested_gender,
+            coding_type,
+            ranges,
+        })
+    }
+
+    /// Writes the header.
+    pub fn write(&self, w: &mut BitWriter) {
+        w.write_bits(self.bap_quant as u32, 5);
+        for g in &GROUPS {
+            w.write_bit(true);
+            let n = g.members.iter().filter(|&&b| self.mask.contains(b)).count();
+            if n == 0 {
+                w.write_bits(mask_type::NONE, 2);
+            } else if n == g.members.len() {
+                w.write_bits(mask_type::ALL, 2);
+            } else {
+                w.write_bits(mask_type::SOME, 2);
+                for &b in g.members {
+                    w.write_bit(self.mask.contains(b));
+                }
+            }
+        }
+        w.write_bit(self.suggested_gender);
+        w.write_bit(self.coding_type == 1);
+        for set in &self.ranges {
+            w.write_bit(set.is_some());
+        }
+        for values in self.ranges.iter().flatten() {
+            for g in &GROUPS {
+                for (j, &b) in g.members.iter().enumerate() {
+                    if j % 4 == 0 {
+                        w.write_bit(true);
+                    }
+                    if self.mask.contains(b) {
+                        debug_assert!(values[b.slot()] as u32 <= MAX_RANGE_V);
+                        w.write_bits(values[b.slot()] as u32, 5);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The members of one group between two range-set markers (members 4j .. 4j + 3) that are coded.
+struct RangeChunk {
+    /// The group's number (for errors).
+    group: u8,
+    /// Slots of the coded members, in order; `count` of them are used.
+    slots: [u16; 4],
+    count: u8,
+}
+
+/// Every group's chunks of 4 members, each with a marker before it (MPEG4_BODY §3.3, DECISIONS
+/// §9 *Range-set markers*), in stream order.
+fn range_chunks(mask: &BapMask) -> Vec<RangeChunk> {
+    let mut out = Vec::with_capacity(GROUPS.iter().map(|g| g.members.len().div_ceil(4)).sum());
+    for g in &GROUPS {
+        for members in g.members.chunks(4) {
+            let mut c = RangeChunk {
+                group: g.number,
+                slots: [0; 4],
+                count: 0,
+            };
+            for &b in members.iter().filter(|&&b| mask.contains(b)) {
+                c.slots[c.count as usize] = b.slot() as u16;
+                c.count += 1;
+            }
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn marker_before_mask_type(g: &BapGroup, bit: u64) -> DecodeError {
+    DecodeError::malformed_because(
+        "marker_bit",
+        bit,
+        format!("before bap_mask_type of group {}", g.number),
+    )
+}
+
+fn reserved_mask_type(g: &BapGroup, bit: u64) -> DecodeError {
+    DecodeError::malformed_because(
+        "bap_mask_type",
+        bit,
+        format!("reserved value 2 for group {}", g.number),
+    )
+}
+
+fn marker_in_range_set(group: u8, bit: u64) -> DecodeError {
+    DecodeError::malformed_because("marker_bit", bit, format!("in a range set, group {group}"))
+}
+
+/// One group's marker, mask type and mask, field by field (near the end of the data).
+fn read_group_mask(
+    r: &mut BitReader<'_>,
+    base: u64,
+    g: &BapGroup,
+    mask: &mut BapMask,
+) -> Result<(), DecodeError> {
+    let m_at = base + r.pos();
+    if !r.read_bit().map_err(end("marker_bit"))? {
+        return Err(marker_before_mask_type(g, m_at));
+    }
+    let t_at = base + r.pos();
+    match r.read_bits_leq32(2).map_err(end("bap_mask_type"))? {
+        mask_type::NONE => Ok(()),
+        mask_type::SOME => read_mask_bits(r, g, mask),
+        mask_type::ALL => {
+            for &b in g.members {
+                mask.insert(b);
+            }
+            Ok(())
+        }
+        _ => Err(reserved_mask_type(g, t_at)),
+    }
+}
+
+/// One group's mask bits, bit by bit (near the end of the data).
+fn read_mask_bits(
+    r: &mut BitReader<'_>,
+    g: &BapGroup,
+    mask: &mut BapMask,
+) -> Result<(), DecodeError> {
+    for &b in g.members {
+        if r.read_bit().map_err(end("bap_mask"))? {
+            mask.insert(b);
+        }
+    }
+    Ok(())
+}
+
+/// One range-set chunk, marker and values field by field (near the end of the data).
+fn read_range_chunk(
+    r: &mut BitReader<'_>,
+    base: u64,
+    c: &RangeChunk,
+    values: &mut RangeSet,
+) -> Result<(), DecodeError> {
+    let m_at = base + r.pos();
+    if !r.read_bit().map_err(end("marker_bit"))? {
+        return Err(marker_in_range_set(c.group, m_at));
+    }
+    for &slot in &c.slots[..c.count as usize] {
+        values[slot as usize] = r.read_bits_leq32(5).map_err(end("bap_range"))? as u8;
+    }
+    Ok(())
+}
+
+/// Bits of the fixed part of an intra BAP header with `mask` and all four range sets, for
+/// pricing decisions without writing.
+pub fn intra_header_bits(mask: &BapMask) -> u64 {
+    let mut bits = 5 + 2 + 4;
+    let mut markers = 0;
+    for g in &GROUPS {
+        bits += 3;
+        let n = g.members.iter().filter(|&&b| mask.contains(b)).count();
+        if n != 0 && n != g.members.len() {
+            bits += g.members.len() as u64;
+        }
+        markers += g.members.len().div_ceil(4) as u64;
+    }
+    bits + 4 * (markers + 5 * mask.count() as u64)
+}
+
+const _: () = assert!(NUM_GROUPS == 24);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The field-by-field reader that [`IntraBapHeader::read`] replaced: its reference.
+    fn read_field_by_field(
+        r: &mut BitReader<'_>,
+        base: u64,
+    ) -> Result<IntraBapHeader, DecodeError> {
         let at = |r: &BitReader<'_>| base + r.pos();
         let bap_quant = r.read_bits_leq32(5).map_err(end("bap_quant"))? as u8;
         let mut mask = BapMask::empty();
@@ -356,65 +617,85 @@ impl IntraBapHeader {
         })
     }
 
-    /// Writes the header.
-    pub fn write(&self, w: &mut BitWriter) {
-        w.write_bits(self.bap_quant as u32, 5);
-        for g in &GROUPS {
-            w.write_bit(true);
-            let n = g.members.iter().filter(|&&b| self.mask.contains(b)).count();
-            if n == 0 {
-                w.write_bits(mask_type::NONE, 2);
-            } else if n == g.members.len() {
-                w.write_bits(mask_type::ALL, 2);
-            } else {
-                w.write_bits(mask_type::SOME, 2);
+    /// A header over `mask` with all four range sets, `v` values from `seed`.
+    fn header(mask: BapMask, seed: u64, sets: [bool; 4]) -> IntraBapHeader {
+        let mut x = seed | 1;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % 32) as u8
+        };
+        let mut ranges: [Option<Box<RangeSet>>; 4] = Default::default();
+        for (set, &on) in ranges.iter_mut().zip(&sets) {
+            if on {
+                let mut v = Box::new([0u8; fba_core::NUM_BAPS]);
+                for b in mask.iter() {
+                    v[b.slot()] = next();
+                }
+                *set = Some(v);
+            }
+        }
+        IntraBapHeader {
+            bap_quant: next(),
+            mask,
+            suggested_gender: seed % 3 == 0,
+            coding_type: 0,
+            ranges,
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 500, ..Default::default() })]
+
+        #[test]
+        fn intra_header_reads_like_field_by_field(
+            groups in proptest::collection::vec(0u8..4, NUM_GROUPS),
+            some in proptest::collection::vec(proptest::prelude::any::<bool>(), fba_core::NUM_BAPS),
+            seed in proptest::prelude::any::<u64>(),
+            sets in proptest::prelude::any::<[bool; 4]>(),
+            cut in proptest::prelude::any::<proptest::sample::Index>(),
+            flip in proptest::option::of(proptest::prelude::any::<proptest::sample::Index>()),
+            start in 0u64..9,
+        ) {
+            // Groups coded not at all, in part, fully (0 and 3 also stand for reserved type 2).
+            let mut mask = BapMask::empty();
+            for (g, &kind) in GROUPS.iter().zip(&groups) {
                 for &b in g.members {
-                    w.write_bit(self.mask.contains(b));
-                }
-            }
-        }
-        w.write_bit(self.suggested_gender);
-        w.write_bit(self.coding_type == 1);
-        for set in &self.ranges {
-            w.write_bit(set.is_some());
-        }
-        for values in self.ranges.iter().flatten() {
-            for g in &GROUPS {
-                for (j, &b) in g.members.iter().enumerate() {
-                    if j % 4 == 0 {
-                        w.write_bit(true);
-                    }
-                    if self.mask.contains(b) {
-                        debug_assert!(values[b.slot()] as u32 <= MAX_RANGE_V);
-                        w.write_bits(values[b.slot()] as u32, 5);
+                    if kind == 3 || (kind == 1 && some[b.slot()]) {
+                        mask.insert(b);
                     }
                 }
             }
+            let h = header(mask, seed, sets);
+            let mut w = BitWriter::new();
+            for _ in 0..start {
+                w.write_bit(true);
+            }
+            h.write(&mut w);
+            let bits = w.bit_pos();
+            let mut bytes = w.into_bytes();
+            // Every outcome: whole, cut short, one bit flipped (markers, reserved types, …).
+            if let Some(f) = flip {
+                let i = start + f.index((bits - start) as usize) as u64;
+                bytes[(i / 8) as usize] ^= 0x80 >> (i % 8);
+            }
+            let keep = cut.index(bytes.len() + 1);
+            let data = &bytes[..keep.max(bytes.len() * (groups[0] as usize % 2))];
+            let (mut r1, mut r2) = (BitReader::new(data), BitReader::new(data));
+            r1.seek(start);
+            r2.seek(start);
+            let a = IntraBapHeader::read(&mut r1, 1000).map_err(|e| format!("{e:?}"));
+            let b = read_field_by_field(&mut r2, 1000).map_err(|e| format!("{e:?}"));
+            proptest::prop_assert_eq!(&a, &b);
+            if a.is_ok() {
+                proptest::prop_assert_eq!(r1.pos(), r2.pos());
+            }
+            if flip.is_none() && data.len() == bytes.len() {
+                proptest::prop_assert_eq!(a.unwrap(), h);
+            }
         }
     }
-}
-
-/// Bits of the fixed part of an intra BAP header with `mask` and all four range sets, for
-/// pricing decisions without writing.
-pub fn intra_header_bits(mask: &BapMask) -> u64 {
-    let mut bits = 5 + 2 + 4;
-    let mut markers = 0;
-    for g in &GROUPS {
-        bits += 3;
-        let n = g.members.iter().filter(|&&b| mask.contains(b)).count();
-        if n != 0 && n != g.members.len() {
-            bits += g.members.len() as u64;
-        }
-        markers += g.members.len().div_ceil(4) as u64;
-    }
-    bits + 4 * (markers + 5 * mask.count() as u64)
-}
-
-const _: () = assert!(NUM_GROUPS == 24);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
 
     #[test]
     fn frame_rates() {

@@ -1,6 +1,11 @@
 //! Arithmetic encoder (MPEG4_BODY §3.4).
+//!
+//! The renormalisation is the decoder's batched one (`decoder.rs` explains why it equals the
+//! spec's loop): `s` steps of `high < q2` / `low ≥ q2`, each writing the top bit of `low` (the
+//! first followed by the pending opposite bits), then `t` underflow steps, each one more pending
+//! bit. The bits go out in runs through [`EmulationGuard::put_bits`].
 
-use super::{Model, Q1, Q2, Q3, TOP};
+use super::{Model, Q1, Q2, TOP};
 use fba_core::bits::{BitSink, EmulationGuard};
 
 /// Encoder state. `Copy`: a checkpoint is a copy (STYLE §6).
@@ -32,9 +37,12 @@ impl ArithEncoder {
     #[inline]
     fn emit<S: BitSink + ?Sized>(&mut self, sink: &mut S, bit: bool) {
         self.guard.put(sink, bit);
+        // The pending opposite bits, 32 at a time.
+        let fill = if bit { 0 } else { u32::MAX };
         while self.pending > 0 {
-            self.guard.put(sink, !bit);
-            self.pending -= 1;
+            let n = self.pending.min(32);
+            self.guard.put_bits(sink, fill, n);
+            self.pending -= n;
         }
     }
 
@@ -46,28 +54,26 @@ impl ArithEncoder {
         model: &M,
         k: usize,
     ) {
-        let total = model.total();
-        let (lo, hi) = model.bounds(k);
         let len = self.high - self.low + 1;
-        self.high = self.low + len * hi / total - 1;
-        self.low += len * lo / total;
-        loop {
-            if self.high < Q2 {
-                self.emit(sink, false);
-            } else if self.low >= Q2 {
-                self.emit(sink, true);
-                self.low -= Q2;
-                self.high -= Q2;
-            } else if self.low >= Q1 && self.high < Q3 {
-                self.pending += 1;
-                self.low -= Q1;
-                self.high -= Q1;
-            } else {
-                break;
+        let (lo, hi) = model.scale(k, len);
+        let high = self.low + hi - 1;
+        let low = self.low + lo;
+        // The leading bits on which low and high agree (16 when equal), then the underflow
+        // pattern low = 0 1…1, high = 1 0…0 after the first bit that differs.
+        let s = ((low ^ high) << 16).leading_zeros().min(16);
+        let t = (((low << s) & !(high << s)) << 17).leading_ones();
+        if s > 0 {
+            // The top s bits of low: the first with the pending bits after it, then the rest.
+            let top = low >> (16 - s);
+            self.emit(sink, top >> (s - 1) != 0);
+            if s > 1 {
+                self.guard.put_bits(sink, top, s - 1);
             }
-            self.low *= 2;
-            self.high = 2 * self.high + 1;
         }
+        self.pending += t;
+        let n = s + t;
+        self.low = (low << n) & (Q2 - 1);
+        self.high = Q2 | (((high << n) | ((1 << n) - 1)) & (Q2 - 1));
     }
 
     /// Ends the segment: `pending++`, then `0` if `low < q1` else `1`, plus the pending bits.

@@ -15,5 +15,5 @@ pub mod start_code;
 mod writer;
 
 pub use emulation::{EmulationGuard, EmulationReader, SegmentEnd, ZERO_RUN_LIMIT};
-pub use reader::{BitReader, EndOfData};
+pub use reader::{BitReader, EndOfData, WINDOW_BITS};
 pub use writer::{BitCounter, BitSink, BitWriter};

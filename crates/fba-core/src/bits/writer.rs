@@ -1,4 +1,8 @@
 //! MSB-first bit writer and the [`BitSink`] trait.
+//!
+//! [`BitSink::put_bits`] takes several bits at once, so that the arithmetic encoder, which
+//! produces a few bits per symbol, does not pay a call and a byte update per bit
+//! (BENCHMARKS.md *Codec speed and state*).
 
 /// Where bits go. Implementers must keep bits in order and count every bit they are given.
 pub trait BitSink {
@@ -6,6 +10,14 @@ pub trait BitSink {
     fn put_bit(&mut self, bit: bool);
     /// Number of bits appended so far.
     fn bit_len(&self) -> u64;
+    /// Appends the low `n` ≤ 32 bits of `value`, most significant first: the same as `n` calls
+    /// of [`put_bit`](Self::put_bit).
+    #[inline]
+    fn put_bits(&mut self, value: u32, n: u32) {
+        for i in (0..n).rev() {
+            self.put_bit((value >> i) & 1 != 0);
+        }
+    }
 }
 
 /// Counts bits without storing them: the pricing back-end for rate control (STYLE §6).
@@ -25,6 +37,10 @@ impl BitSink for BitCounter {
     #[inline]
     fn put_bit(&mut self, _bit: bool) {
         self.bits += 1;
+    }
+    #[inline]
+    fn put_bits(&mut self, _value: u32, n: u32) {
+        self.bits += n as u64;
     }
     fn bit_len(&self) -> u64 {
         self.bits
@@ -48,9 +64,25 @@ impl BitWriter {
     #[inline]
     pub fn write_bits(&mut self, value: u32, n: u32) {
         debug_assert!(n <= 32);
-        for i in (0..n).rev() {
-            self.put_bit((value >> i) & 1 != 0);
+        if n == 0 {
+            return;
         }
+        // The bits, left-aligned in a word after the `used` bits of the last byte, which is
+        // partial (its unused bits 0) unless `used` is 0.
+        let used = (self.bits % 8) as u32;
+        let be = (((value as u64) << (64 - n)) >> used).to_be_bytes();
+        let mut first = 0;
+        if used != 0
+            && let Some(last) = self.buf.last_mut()
+        {
+            *last |= be[0];
+            first = 1;
+        }
+        // At most 5 bytes: pushed one by one (a copy of a variable length calls memcpy).
+        for &b in &be[first..(used + n).div_ceil(8) as usize] {
+            self.buf.push(b);
+        }
+        self.bits += n as u64;
     }
 
     /// Appends one bit.
@@ -134,6 +166,10 @@ impl BitWriter {
 
 impl BitSink for BitWriter {
     #[inline]
+    fn put_bits(&mut self, value: u32, n: u32) {
+        self.write_bits(value, n);
+    }
+    #[inline]
     fn put_bit(&mut self, bit: bool) {
         let r = (self.bits % 8) as u32;
         if r == 0 {
@@ -152,6 +188,25 @@ impl BitSink for BitWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn write_bits_matches_bit_by_bit(fields in proptest::collection::vec((any::<u32>(), 0u32..33), 0..40)) {
+            let (mut a, mut b) = (BitWriter::new(), BitWriter::new());
+            let mut c = BitCounter::new();
+            for &(v, n) in &fields {
+                // Bits above the low n are ignored.
+                a.write_bits(v, n);
+                for i in (0..n).rev() {
+                    b.put_bit((v >> i) & 1 != 0);
+                }
+                c.put_bits(v, n);
+            }
+            prop_assert_eq!(&a, &b);
+            prop_assert_eq!(c.bit_len(), a.bit_pos());
+        }
+    }
 
     #[test]
     fn msb_first() {
