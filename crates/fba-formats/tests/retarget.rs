@@ -468,11 +468,29 @@ fn generic_and_asf_names_map_every_joint() {
         let mut src = tpose_rig(20);
         for j in &mut src.joints {
             let generic = j.name.trim_start_matches("mixamorig:").to_string();
-            j.name = if use_asf { asf.iter().find(|(g, _)| *g == generic).unwrap().1.to_string() } else { generic };
+            j.name = if use_asf {
+                asf.iter()
+                    .find(|(g, _)| *g == generic)
+                    .unwrap()
+                    .1
+                    .to_string()
+            } else {
+                generic
+            };
         }
         let r = bvh_to_bap(&src, &RetargetOptions::default()).unwrap();
-        assert_eq!(r.report.mapped.len(), 22, "{:?} unmapped {:?}", r.report.rig, r.report.unmapped_source);
-        assert!(r.report.max_position_error_cm < BOUND_CM, "{}", r.report.max_position_error_cm);
+        assert_eq!(
+            r.report.mapped.len(),
+            22,
+            "{:?} unmapped {:?}",
+            r.report.rig,
+            r.report.unmapped_source
+        );
+        assert!(
+            r.report.max_position_error_cm < BOUND_CM,
+            "{}",
+            r.report.max_position_error_cm
+        );
         if use_asf {
             assert_eq!(r.report.rig, "CMU/ASF names");
         }
