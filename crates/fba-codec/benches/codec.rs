@@ -279,10 +279,32 @@ fn bench_encode(c: &mut Criterion) {
     g.finish();
 }
 
+/// Rate-controlled encoding (`EncoderConfig::target_kbps`) of the same clips, next to the plain
+/// encode of the group above, measured in the same run.
+fn bench_encode_rate(c: &mut Criterion) {
+    let clips = clips();
+    let mut g = c.benchmark_group("encode_kbps");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in clips.iter().take(2) {
+        for kbps in [4.0, 8.0] {
+            let id = format!("{}_{kbps}kbps", clip.name);
+            g.bench_with_input(BenchmarkId::from_parameter(id), clip, |b, c| {
+                let cfg = EncoderConfig {
+                    target_kbps: Some(kbps),
+                    ..config(c.bap_quant)
+                };
+                b.iter(|| encode(black_box(&c.frames), &cfg).expect("demo encodes"))
+            });
+        }
+    }
+    g.finish();
+}
+
 fn main() {
     report();
     let mut c = Criterion::default().configure_from_args();
     bench_decode(&mut c);
     bench_encode(&mut c);
+    bench_encode_rate(&mut c);
     c.final_summary();
 }
