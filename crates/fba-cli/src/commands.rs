@@ -119,38 +119,26 @@ pub fn demo(seconds: f64, fps: f64, subset: bool) -> Result<()> {
 }
 
 fn report_notes(r: &EncodeReport) -> Vec<String> {
-    let mut notes = Vec::new();
-    if r.clipped > 0 {
-        notes.push(format!(
-            "{} values clipped: outside every codable range",
-            r.clipped
-        ));
-    }
-    if r.wrapped > 0 {
-        notes.push(format!(
-            "{} angles wrapped to (-pi, pi] (the same rotation)",
-            r.wrapped
-        ));
-    }
-    if r.quant_fallbacks > 0 {
-        notes.push(format!(
-            "{} intra periods coded at quant 1: quant 0 cannot hold their values",
-            r.quant_fallbacks
-        ));
-    }
-    if r.overflow_intra > 0 {
-        notes.push(format!(
-            "{} intra planes added where a frame-to-frame change overflowed the P range",
-            r.overflow_intra
-        ));
-    }
-    if r.placements > 0 {
-        notes.push(format!(
-            "{} placement records re-base the root translation (DECISIONS 1b)",
-            r.placements
-        ));
-    }
-    notes
+    [
+        (r.clipped, "values clipped: outside every codable range"),
+        (r.wrapped, "angles wrapped to (-pi, pi] (the same rotation)"),
+        (
+            r.quant_fallbacks,
+            "intra periods coded at quant 1: quant 0 cannot hold their values",
+        ),
+        (
+            r.overflow_intra,
+            "intra planes added where a frame-to-frame change overflowed the P range",
+        ),
+        (
+            r.placements,
+            "placement records re-base the root translation (DECISIONS 1b)",
+        ),
+    ]
+    .into_iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} {what}"))
+    .collect()
 }
 
 /// `--kbps` and `--max-error`.

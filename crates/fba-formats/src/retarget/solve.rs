@@ -628,17 +628,7 @@ pub fn bvh_to_bap(src: &Bvh, opts: &RetargetOptions) -> Result<Retargeted, Retar
         let mut rot = vec![DMat3::IDENTITY; NUM_JOINTS];
         let mut pos = vec![DVec3::ZERO; NUM_JOINTS];
         let eval_joint = |j: usize, v: &Values, rot: &mut Vec<DMat3>, pos: &mut Vec<DVec3>| {
-            let local = local_rotation_with(j, |b| v[b.index() as usize]);
-            match skeleton::parent(j) {
-                None => {
-                    rot[j] = local;
-                    pos[j] = skel.centre(0) + DVec3::new(v[182], v[181], v[183]) * 1e-3;
-                }
-                Some(p) => {
-                    pos[j] = pos[p] + rot[p] * skel.bone(j);
-                    rot[j] = rot[p] * local;
-                }
-            }
+            eval_joint(&skel, j, v, rot, pos)
         };
         // Orientation transfer for every mapped joint below the root (the init, and the answer for
         // joints with no mapped joint below).
