@@ -2,7 +2,7 @@
 
 use crate::motion::{BvhInput, bdp_path, find_bdp, read_motion, write_bdp, write_motion};
 use anyhow::{Context, Result, bail};
-use fba_body::metric::{ErrorAccumulator, measured_joints};
+use fba_body::metric::ErrorAccumulator;
 use fba_codec::{
     Decoder, EncodeReport, EncoderConfig, decode as decode_bytes, encode as encode_frames,
 };
@@ -157,17 +157,9 @@ fn measure(
 ) -> Result<(Vec<u8>, fba_body::ErrorStats)> {
     let (bytes, _) = encode_frames(&m.frames, cfg)?;
     let back = decode_bytes(&bytes).context("decoding fba's own stream")?;
-    let body = m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default();
+    let body = m.skeleton();
     let reference = hold_absent(&m.frames);
-    let joints = m.mapped_joints.clone().unwrap_or_else(|| {
-        measured_joints(
-            reference
-                .last()
-                .map(|f| f.mask())
-                .unwrap_or(&fba_core::BapMask::empty()),
-        )
-    });
-    let mut acc = ErrorAccumulator::new(joints);
+    let mut acc = ErrorAccumulator::new(m.measured_joints(&reference));
     for (r, d) in reference.iter().zip(&back.frames) {
         acc.add(&body, r, d);
     }
@@ -396,23 +388,7 @@ pub fn eval(input: &Path, quant: u8, as_json: bool, bvh: &BvhInput) -> Result<()
         frame_rate: m.fps,
         ..Default::default()
     };
-    let (bytes, _) = encode_frames(&m.frames, &cfg).with_context(|| input.display().to_string())?;
-    let back = decode_bytes(&bytes).context("decoding fba's own stream")?;
-    let body = m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default();
-    let reference = hold_absent(&m.frames);
-    let joints = m.mapped_joints.clone().unwrap_or_else(|| {
-        measured_joints(
-            reference
-                .last()
-                .map(|f| f.mask())
-                .unwrap_or(&fba_core::BapMask::empty()),
-        )
-    });
-    let mut acc = ErrorAccumulator::new(joints);
-    for (r, d) in reference.iter().zip(&back.frames) {
-        acc.add(&body, r, d);
-    }
-    let e = acc.stats();
+    let (bytes, e) = measure(&m, &cfg).with_context(|| input.display().to_string())?;
     let n = m.frames.len() as f64;
     let bits = 8.0 * bytes.len() as f64;
     let kbps = bits / (n / m.fps) / 1000.0;

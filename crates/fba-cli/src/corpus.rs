@@ -26,7 +26,7 @@
 
 use crate::motion::{BvhInput, read_motion};
 use anyhow::{Context, Result, anyhow, bail};
-use fba_body::metric::{ErrorAccumulator, ErrorStats, measured_joints};
+use fba_body::metric::{ErrorAccumulator, ErrorStats};
 use fba_body::skeleton::{JointId, Skeleton};
 use fba_codec::{Decoder, EncoderConfig, decode, encode};
 use fba_core::frame::hold_absent;
@@ -856,16 +856,9 @@ pub fn eval_corpus(opts: &CorpusOptions) -> Result<()> {
             }
         };
         let reference = hold_absent(&m.frames);
-        let joints = m.mapped_joints.clone().unwrap_or_else(|| {
-            measured_joints(
-                reference
-                    .last()
-                    .map(|f| f.mask())
-                    .unwrap_or(&BapMask::empty()),
-            )
-        });
+        let joints = m.measured_joints(&reference);
         let meter = Meter {
-            body: m.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default(),
+            body: m.skeleton(),
             joints,
             reference,
         };

@@ -40,6 +40,26 @@ pub struct Motion {
     pub retarget: Option<RetargetReport>,
 }
 
+impl Motion {
+    /// The skeleton errors are measured on: the motion's body, else the default body.
+    pub fn skeleton(&self) -> Skeleton {
+        self.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default()
+    }
+
+    /// The joints errors are measured at: the mapped joints (BVH), else those the animated
+    /// BAPs drive (`reference` is the held input).
+    pub fn measured_joints(&self, reference: &[BapFrame]) -> Vec<usize> {
+        self.mapped_joints.clone().unwrap_or_else(|| {
+            fba_body::metric::measured_joints(
+                reference
+                    .last()
+                    .map(|f| f.mask())
+                    .unwrap_or(&fba_core::BapMask::empty()),
+            )
+        })
+    }
+}
+
 fn ext(path: &Path) -> String {
     path.extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
