@@ -22,6 +22,8 @@ use crate::error::EncodeError;
 use crate::placement::Placement;
 use crate::quant::{MAX_BAP_QUANT, QuantScaling, dequantise, quantise};
 use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeSet};
+
+mod live;
 use fba_core::bap::wrap_angle;
 use fba_core::bits::{BitWriter, start_code};
 use fba_core::{BapFrame, BapId, BapMask, GROUPS};
@@ -53,7 +55,25 @@ pub struct EncoderConfig {
     /// Importance of each BAP for rate control, indexed by BAP index (0 unused), e.g. the lever
     /// arm of its joint in metres; `None`: all equal.
     pub weights: Option<Vec<f32>>,
+    /// Encoder-side error budget, in centimetres of body displacement: each BAP's decoded
+    /// trajectory may stray from the input by up to `tolerance_cm × 1000 / weight` BAP units
+    /// (its lever arm from `weights` converts; never less than half a step). The encoder then
+    /// keeps a BAP's level at 0 while the input stays within that budget and otherwise takes the
+    /// level nearest 0 that brings it back within — a dead zone that follows the lever arm, so a
+    /// BAP that moves little of the body takes coarser decisions. It costs the decoder nothing
+    /// (the levels are ordinary levels). `None`: plain rounding (error ≤ half a step).
+    pub tolerance_cm: Option<f64>,
+    /// Low delay: write each frame's plane as soon as the frame arrives (no look-ahead), choosing
+    /// ranges and, with `target_kbps`, the quantiser from the frames already seen. `false`: buffer
+    /// one intra period and choose from its own frames (more exact, one period of delay).
+    pub low_delay: bool,
 }
+
+/// Rate control: the share of a period's budget that savings or overspending of earlier periods
+/// may move into the next. Small, so that every 2-second window, even one straddling intra
+/// periods, stays within ±10 % of the target: measured on the corpus, 1.0 let a window reach 1.34×
+/// the target, 0.1 keeps the worst at 1.11× (BENCHMARKS.md, *Rate control*).
+pub const RATE_CARRY: f64 = 0.05;
 
 /// Default global quantiser: step 340 (about 0.19°) for most joints.
 pub const DEFAULT_BAP_QUANT: u8 = 2;
@@ -72,6 +92,8 @@ impl Default for EncoderConfig {
             scaling: QuantScaling::Standard,
             target_kbps: None,
             weights: None,
+            tolerance_cm: None,
+            low_delay: false,
         }
     }
 }
@@ -97,6 +119,9 @@ pub struct EncodeReport {
     pub quant_fallbacks: u64,
     /// Intra planes added because a difference overflowed the widest P range.
     pub overflow_intra: u64,
+    /// Low delay with a rate: P levels held to their range, the rest caught up by later frames
+    /// (an intra plane would cost more).
+    pub catch_up: u64,
     /// Short P planes recoded as intra planes so that literal readers do not take them for
     /// stuffing (DECISIONS §9).
     pub stuffing_guard_intra: u64,
@@ -146,12 +171,16 @@ pub struct Encoder {
     bucket: f64,
     /// Rate control: the quantiser of the last period.
     last_rate_quant: u8,
+    /// Low-delay mode's state.
+    live: live::LiveState,
 }
 
 /// One coded BAP within a period.
 struct Track {
     id: BapId,
     qstep: i64,
+    /// Error budget in BAP units (≥ half a step; see [`EncoderConfig::tolerance_cm`]).
+    tol: i64,
     /// Target values, one per frame of the period (after wrapping and placement).
     x: Vec<i64>,
 }
@@ -223,6 +252,7 @@ impl Encoder {
             period_mask: None,
             bucket: 0.0,
             last_rate_quant: 8,
+            live: live::LiveState::default(),
         })
     }
 
@@ -247,6 +277,10 @@ impl Encoder {
         }
         f.number = self.report.frames as u32;
         self.report.frames += 1;
+        if self.cfg.low_delay {
+            self.prev = Some(f.clone());
+            return self.live_push(f);
+        }
         let grows = self
             .buf
             .first()
@@ -264,12 +298,16 @@ impl Encoder {
     /// calls and from [`finish`](Self::finish).
     pub fn take_bytes(&mut self) -> Vec<u8> {
         self.report.bytes += self.w.bit_pos() / 8;
+        self.live.note_taken(8 * (self.w.bit_pos() / 8));
         self.w.take_complete_bytes()
     }
 
     /// Codes what is buffered, writes the end code and returns the remaining bytes with the
     /// report.
     pub fn finish(mut self) -> Result<(Vec<u8>, EncodeReport), EncodeError> {
+        if self.cfg.low_delay {
+            self.live_finish()?;
+        }
         let period = std::mem::take(&mut self.buf);
         self.encode_period(&period, true)?;
         self.w.next_start_code();
@@ -362,7 +400,13 @@ impl Encoder {
                         wrapped += 1;
                     }
                 }
-                tracks.push(Track { id, qstep: qs, x });
+                let tol = self.tolerance(id, qs);
+                tracks.push(Track {
+                    id,
+                    qstep: qs,
+                    tol,
+                    x,
+                });
             }
         }
         // Intra levels, then the closed loop over the P frames.
@@ -382,7 +426,7 @@ impl Encoder {
         'frames: for ti in 1..frames.len() {
             let mut levels = Vec::with_capacity(tracks.len());
             for (i, t) in tracks.iter().enumerate() {
-                let l = quantise(t.x[ti] - rec[i], t.qstep);
+                let l = level_within(t.x[ti] - rec[i], t.qstep, t.tol);
                 if l.abs() > lmax {
                     // DECISIONS §9: turn this P plane into an intra plane.
                     len = ti;
@@ -426,6 +470,11 @@ impl Encoder {
             quant_fallback: false,
             finals,
         })
+    }
+
+    /// The error budget of `id` in BAP units at step `qstep` ([`EncoderConfig::tolerance_cm`]).
+    fn tolerance(&self, id: BapId, qstep: i64) -> i64 {
+        tolerance(&self.cfg, id, qstep)
     }
 
     /// The BAPs coded for a period starting with `first`: what it holds, within the rate
@@ -480,51 +529,13 @@ impl Encoder {
             bounds.push((-b(i_min[s]), b(i_max[s]), -b(p_min[s]), b(p_max[s])));
         }
         let mask = self.coded_mask(&frames[0]);
-        let header = IntraBapHeader {
-            bap_quant: q,
-            mask,
-            suggested_gender: false,
-            coding_type: 0,
-            ranges: [Some(i_max), Some(i_min), Some(p_max), Some(p_min)],
-        };
-        // Placement record, then the plane start code (DECISIONS §1b, §6).
-        if let Some(p) = plan.placement {
-            self.w.next_start_code();
-            self.w.write_start_code_aligned(start_code::USER_DATA);
-            self.w.write_bytes_aligned(&p.to_payload());
-            self.w
-                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
-            self.placement = p;
-            self.report.placements += 1;
-        } else if self.cfg.plane_start_codes {
-            self.w.next_start_code();
-            self.w
-                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
-        }
-        let ph = PlaneHeader {
-            is_intra: true,
-            frame_rate: Some(self.frame_rate),
-            time_code: None,
-            skip_frames: self.pending_skip,
-        };
-        ph.write(&mut self.w);
-        self.pending_skip = 0;
-        header.write(&mut self.w);
-        let mut enc = ArithEncoder::new();
-        for (i, &(lo, hi, _, _)) in bounds.iter().enumerate() {
-            let n = (hi - lo + 1) as u32;
-            enc.encode(
-                &mut self.w,
-                &UniformModel::new(n),
-                (plan.intra_levels[i] - lo) as usize,
-            );
-        }
-        enc.flush(&mut self.w);
-        if enc.trailing_zero_run() >= 21 {
-            self.report.rewind_hazards += 1;
-        }
-        self.report.planes += 1;
-        self.report.intra_planes += 1;
+        let ranges = [i_max, i_min, p_max, p_min];
+        let intra: Vec<(i64, i64, i64)> = bounds
+            .iter()
+            .zip(&plan.intra_levels)
+            .map(|(&(lo, hi, _, _), &l)| (lo, hi, l))
+            .collect();
+        self.write_intra_plane(q, mask, ranges, &intra, plan.placement);
         // P planes with adaptive models (DECISIONS §9 *Models*).
         let mut models: Vec<AdaptiveModel> = bounds
             .iter()
@@ -587,6 +598,60 @@ impl Encoder {
         Ok(())
     }
 
+    /// Writes an intra plane: placement record or plane start code, the plane header, the intra
+    /// BAP header, and each coded BAP's level `l` (uniform within `lo..=hi`) in coding order.
+    fn write_intra_plane(
+        &mut self,
+        q: u8,
+        mask: BapMask,
+        ranges: [Box<RangeSet>; 4],
+        levels: &[(i64, i64, i64)],
+        placement: Option<Placement>,
+    ) {
+        let [i_max, i_min, p_max, p_min] = ranges;
+        let header = IntraBapHeader {
+            bap_quant: q,
+            mask,
+            suggested_gender: false,
+            coding_type: 0,
+            ranges: [Some(i_max), Some(i_min), Some(p_max), Some(p_min)],
+        };
+        // Placement record, then the plane start code (DECISIONS §1b, §6).
+        if let Some(p) = placement {
+            self.w.next_start_code();
+            self.w.write_start_code_aligned(start_code::USER_DATA);
+            self.w.write_bytes_aligned(&p.to_payload());
+            self.w
+                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
+            self.placement = p;
+            self.report.placements += 1;
+        } else if self.cfg.plane_start_codes {
+            self.w.next_start_code();
+            self.w
+                .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
+        }
+        let ph = PlaneHeader {
+            is_intra: true,
+            frame_rate: Some(self.frame_rate),
+            time_code: None,
+            skip_frames: self.pending_skip,
+        };
+        ph.write(&mut self.w);
+        self.pending_skip = 0;
+        header.write(&mut self.w);
+        let mut enc = ArithEncoder::new();
+        for &(lo, hi, l) in levels {
+            let n = (hi - lo + 1) as u32;
+            enc.encode(&mut self.w, &UniformModel::new(n), (l - lo) as usize);
+        }
+        enc.flush(&mut self.w);
+        if enc.trailing_zero_run() >= 21 {
+            self.report.rewind_hazards += 1;
+        }
+        self.report.planes += 1;
+        self.report.intra_planes += 1;
+    }
+
     /// Rate control for one period (see [`EncoderConfig::target_kbps`]).
     fn encode_period_rate(
         &mut self,
@@ -596,19 +661,12 @@ impl Encoder {
     ) -> Result<(), EncodeError> {
         let seconds = frames.len() as f64 / self.cfg.frame_rate;
         let share = kbps * 1000.0 * seconds;
-        // Carry what earlier periods saved or overspent, within one period's worth.
-        let budget = (share + self.bucket.clamp(-share, share)).max(0.0);
+        // Carry what earlier periods saved or overspent, within RATE_CARRY of a period's worth.
+        let carry = RATE_CARRY * share;
+        let budget = (share + self.bucket.clamp(-carry, carry)).max(0.0);
         let saved = (self.cfg.bap_quant, self.cfg.skip_unchanged);
-        let weights = self.cfg.weights.clone();
-        let weight = |id: BapId| {
-            weights
-                .as_ref()
-                .and_then(|w| w.get(id.index() as usize))
-                .copied()
-                .unwrap_or(1.0) as f64
-        };
         // How far each BAP strays, over the period, from what the decoder holds: a BAP that
-        // stays within half a step of it is left out (it costs nothing and loses nothing).
+        // stays within its budget of it is left out (it costs nothing and loses nothing).
         let strays: Vec<(BapId, i64)> = frames[0]
             .mask()
             .iter()
@@ -621,88 +679,19 @@ impl Encoder {
                 (id, d.max().unwrap_or(0))
             })
             .collect();
-        let stray = |id: BapId| strays.iter().find(|s| s.0 == id).map(|s| s.1).unwrap_or(0);
-        let scaling = self.cfg.scaling;
-        let moving = |q: u8| -> BapMask {
-            let mut m = BapMask::empty();
-            for &(id, d) in &strays {
-                if d > scaling.qstep(id, q) / 2 {
-                    m.insert(id);
-                }
-            }
-            m
-        };
-        let mut choice: Option<(u8, bool, BapMask)> = None;
-        // The finest quantiser that fits (bits fall as bap_quant grows). Motion changes slowly,
-        // so start from the last period's choice and walk: usually two or three pricings.
+        let cfg = self.cfg.clone();
         let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
-        let m = moving(start);
-        if self.price(frames, is_last, start, false, &m)? <= budget {
-            choice = Some((start, false, m));
-            let mut q = start;
-            while q > 1 {
-                let m = moving(q - 1);
-                if self.price(frames, is_last, q - 1, false, &m)? > budget {
-                    break;
-                }
-                q -= 1;
-                choice = Some((q, false, m));
-            }
-        } else {
-            for q in start + 1..=MAX_BAP_QUANT {
-                let m = moving(q);
-                if self.price(frames, is_last, q, false, &m)? <= budget {
-                    choice = Some((q, false, m));
-                    break;
-                }
-            }
-        }
-        // Below what bap_quant 31 reaches: code every k-th frame and repeat it in between
-        // (skipped frames cost a few bits each), for k up to a third of a second; only then
-        // leave out the BAPs that matter least (weight × how far they move).
-        let mut held: Option<Vec<BapFrame>> = None;
-        if choice.is_none() {
-            let m = moving(MAX_BAP_QUANT);
-            let max_k = ((self.cfg.frame_rate / 3.0).round() as usize).max(2);
-            for k in [2usize, 3, 4, 6, 8, 12, 16, 24, 32]
-                .into_iter()
-                .filter(|&k| k <= max_k)
-            {
+        let mut price = |q: u8, k: usize, m: &BapMask| {
+            if k > 1 {
                 let sub = subsample(frames, k, is_last);
-                if self.price(&sub, is_last, MAX_BAP_QUANT, true, &m)? <= budget {
-                    choice = Some((MAX_BAP_QUANT, true, m));
-                    held = Some(sub);
-                    break;
-                }
+                self.price(&sub, is_last, q, true, m)
+            } else {
+                self.price(frames, is_last, q, false, m)
             }
-        }
-        if choice.is_none() {
-            let sub = subsample(
-                frames,
-                ((self.cfg.frame_rate / 3.0).round() as usize).max(2),
-                is_last,
-            );
-            let mut m = moving(MAX_BAP_QUANT);
-            let mut order: Vec<BapId> = m.iter().collect();
-            order.sort_by(|a, b| {
-                (weight(*a) * stray(*a) as f64).total_cmp(&(weight(*b) * stray(*b) as f64))
-            });
-            let mut dropped = 0;
-            loop {
-                let bits = self.price(&sub, is_last, MAX_BAP_QUANT, true, &m)?;
-                if bits <= budget || m.is_empty() {
-                    break;
-                }
-                let n = (m.count() / 4).max(1);
-                for id in order.iter().skip(dropped).take(n) {
-                    m.remove(*id);
-                }
-                dropped += n;
-            }
-            choice = Some((MAX_BAP_QUANT, true, m));
-            held = Some(sub);
-        }
-        let (q, skip, m) = choice.expect("chosen above");
+        };
+        let (q, k, m, _) = rate_choice(&cfg, start, budget, &strays, &mut price)?;
+        let held = (k > 1).then(|| subsample(frames, k, is_last));
+        let skip = k > 1;
         let frames = held.as_deref().unwrap_or(frames);
         self.last_rate_quant = q;
         let start = self.w.bit_pos();
@@ -791,6 +780,91 @@ fn emulates_start_code(w: &BitWriter, start: u64) -> bool {
     })
 }
 
+/// The rate controller's choice for one period (see [`EncoderConfig::target_kbps`]): the
+/// finest `bap_quant` whose price fits `budget`, walking from `start` (motion changes slowly, so
+/// usually two or three pricings); below what `bap_quant` 31 reaches, every `k`-th frame coded
+/// and the others repeated (skipped frames cost a few bits each), for `k` up to a third of a
+/// second; only then the BAPs that matter least (weight × how far they move) left out. Returns
+/// `(bap_quant, k, mask, moving)`, `moving` the BAPs that stray beyond their budget at that
+/// quantiser (`mask` less any left out for the rate); `price(q, k, mask)` is the bits of the
+/// period so coded. `strays`:
+/// how far each BAP of the input strays from what the decoder holds; a BAP within its budget
+/// is left out at no cost.
+fn rate_choice(
+    cfg: &EncoderConfig,
+    start: u8,
+    budget: f64,
+    strays: &[(BapId, i64)],
+    price: &mut dyn FnMut(u8, usize, &BapMask) -> Result<f64, EncodeError>,
+) -> Result<(u8, usize, BapMask, BapMask), EncodeError> {
+    let weight = |id: BapId| {
+        cfg.weights
+            .as_ref()
+            .and_then(|w| w.get(id.index() as usize))
+            .copied()
+            .unwrap_or(1.0) as f64
+    };
+    let stray = |id: BapId| strays.iter().find(|s| s.0 == id).map(|s| s.1).unwrap_or(0);
+    let moving = |q: u8| -> BapMask {
+        let mut m = BapMask::empty();
+        for &(id, d) in strays {
+            if d > tolerance(cfg, id, cfg.scaling.qstep(id, q)) {
+                m.insert(id);
+            }
+        }
+        m
+    };
+    let m = moving(start);
+    if price(start, 1, &m)? <= budget {
+        let mut choice = (start, 1, m, m);
+        let mut q = start;
+        while q > 1 {
+            let m = moving(q - 1);
+            if price(q - 1, 1, &m)? > budget {
+                break;
+            }
+            q -= 1;
+            choice = (q, 1, m, m);
+        }
+        return Ok(choice);
+    }
+    for q in start + 1..=MAX_BAP_QUANT {
+        let m = moving(q);
+        if price(q, 1, &m)? <= budget {
+            return Ok((q, 1, m, m));
+        }
+    }
+    let m = moving(MAX_BAP_QUANT);
+    let max_k = ((cfg.frame_rate / 3.0).round() as usize).max(2);
+    for k in [2usize, 3, 4, 6, 8, 12, 16, 24, 32]
+        .into_iter()
+        .filter(|&k| k <= max_k)
+    {
+        if price(MAX_BAP_QUANT, k, &m)? <= budget {
+            return Ok((MAX_BAP_QUANT, k, m, m));
+        }
+    }
+    let all = m;
+    let mut m = m;
+    let mut order: Vec<BapId> = m.iter().collect();
+    order.sort_by(|a, b| {
+        (weight(*a) * stray(*a) as f64).total_cmp(&(weight(*b) * stray(*b) as f64))
+    });
+    let mut dropped = 0;
+    loop {
+        let bits = price(MAX_BAP_QUANT, max_k, &m)?;
+        if bits <= budget || m.is_empty() {
+            break;
+        }
+        let n = (m.count() / 4).max(1);
+        for id in order.iter().skip(dropped).take(n) {
+            m.remove(*id);
+        }
+        dropped += n;
+    }
+    Ok((MAX_BAP_QUANT, max_k, m, all))
+}
+
 /// The frames with every frame but each `k`-th (and the stream's last) replaced by the frame
 /// before it, so that the encoder codes them as skipped frames (repeats).
 fn subsample(frames: &[BapFrame], k: usize, is_last: bool) -> Vec<BapFrame> {
@@ -807,6 +881,39 @@ fn subsample(frames: &[BapFrame], k: usize, is_last: bool) -> Vec<BapFrame> {
         }
     }
     out
+}
+
+/// The error budget of `id` in BAP units at step `qstep` ([`EncoderConfig::tolerance_cm`]).
+fn tolerance(cfg: &EncoderConfig, id: BapId, qstep: i64) -> i64 {
+    let half = qstep / 2;
+    let Some(cm) = cfg.tolerance_cm else {
+        return half;
+    };
+    let w = cfg
+        .weights
+        .as_ref()
+        .and_then(|w| w.get(id.index() as usize))
+        .copied()
+        .filter(|&w| w > 0.0)
+        .unwrap_or(1.0) as f64;
+    // weight × value is a displacement in 1e-5 m; 1 cm = 1000 × 1e-5 m.
+    let units = (cm * 1000.0 / w).min(1e9) as i64;
+    units.max(half)
+}
+
+/// The level for a difference `d` at step `qstep` within an error budget `tol` (≥ half a step):
+/// 0 while |d| ≤ tol (a dead zone), else plain rounding (error ≤ half a step). Measured on the
+/// corpus, this rounding after the dead zone beats taking the level nearest 0 within `tol`.
+fn level_within(d: i64, qstep: i64, tol: i64) -> i64 {
+    if qstep == 0 || tol <= qstep / 2 {
+        return quantise(d, qstep);
+    }
+    let a = d.abs();
+    if a <= tol {
+        return 0;
+    }
+    let l = quantise(a, qstep);
+    if d < 0 { -l } else { l }
 }
 
 fn first_value(frames: &[BapFrame], b: BapId) -> i64 {

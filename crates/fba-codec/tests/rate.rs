@@ -28,7 +28,18 @@ fn per_frame_bits(bytes: &[u8]) -> (Vec<u64>, Vec<usize>) {
     (bits, masks)
 }
 
+/// The kbps of every 2-second window of frames, sliding frame by frame (so windows straddle
+/// intra periods): the upper bound holds for these.
 fn windows_kbps(bits: &[u64], fps: f64) -> Vec<f64> {
+    let w = (2.0 * fps) as usize;
+    bits.windows(w)
+        .map(|c| c.iter().sum::<u64>() as f64 / 2.0 / 1000.0)
+        .collect()
+}
+
+/// The kbps of the 2-second windows aligned to the intra periods: the lower bound holds for
+/// these (a sliding window can miss an intra plane, which is a large part of a period's bits).
+fn aligned_windows_kbps(bits: &[u64], fps: f64) -> Vec<f64> {
     let w = (2.0 * fps) as usize;
     bits.chunks(w)
         .filter(|c| c.len() == w)
@@ -49,13 +60,14 @@ fn rate_stays_within_ten_percent_over_every_two_second_window() {
         let (bytes, report) = encode(&frames, &cfg).unwrap();
         let (bits, _) = per_frame_bits(&bytes);
         assert_eq!(bits.len(), 500);
-        let kbps = windows_kbps(&bits, fps);
-        for (i, k) in kbps.iter().enumerate() {
+        for (i, k) in windows_kbps(&bits, fps).iter().enumerate() {
             assert!(
                 *k <= target * 1.1,
                 "target {target}: window {i} at {k:.2} kbps (quants {:?})",
                 report.rate_quants
             );
+        }
+        for (i, k) in aligned_windows_kbps(&bits, fps).iter().enumerate() {
             assert!(
                 *k >= target * 0.9 || report.rate_quants[1] > 0,
                 "target {target}: window {i} at {k:.2} kbps, well below"
@@ -112,7 +124,7 @@ fn still_bap_groups_are_left_out_and_a_still_body_costs_almost_nothing() {
 }
 
 /// On every clip of the shared corpus and for targets from 1 to 40 kbps: no 2-second window
-/// (aligned to the one-second intra periods) above the target by more than 10 %, and the whole
+/// (sliding frame by frame, straddling intra periods) above the target by more than 10 %, and the whole
 /// clip within 10 % of it unless the finest quantiser already needs less.
 #[test]
 fn corpus_rate_accuracy_from_1_to_40_kbps() {

@@ -1,0 +1,107 @@
+//! Low-delay encoding (`EncoderConfig::low_delay`): every frame's plane leaves the encoder when
+//! the frame arrives, decodes within half a step, and holds the bit rate from the frames seen.
+
+use fba_codec::{Decoded, Encoder, EncoderConfig, StreamingDecoder, decode, quant::qstep};
+use fba_core::demo::{DemoBody, demo_motion};
+
+#[test]
+fn low_delay_decodes_within_half_a_step() {
+    let fps = 25.0;
+    let frames = demo_motion(DemoBody::Full, 300, fps);
+    for q in [1u8, 2, 8, 31] {
+        let cfg = EncoderConfig {
+            bap_quant: q,
+            frame_rate: fps,
+            low_delay: true,
+            ..Default::default()
+        };
+        let (bytes, report) = fba_codec::encode(&frames, &cfg).unwrap();
+        let back = decode(&bytes).unwrap();
+        assert_eq!(back.frames.len(), frames.len(), "q {q}");
+        assert_eq!(report.clipped, 0);
+        for (t, (a, b)) in frames.iter().zip(&back.frames).enumerate() {
+            for (id, v) in a.iter() {
+                let d = (b.value_or_default(id) as i64 - v as i64).abs();
+                assert!(
+                    d <= qstep(id, q) / 2,
+                    "q {q} frame {t} {}: {v} decoded {}",
+                    id.info().name,
+                    b.value_or_default(id)
+                );
+            }
+        }
+    }
+}
+
+/// Every frame's plane leaves the encoder with that frame: after frame `t` is pushed, the bytes
+/// taken so far decode to at least `t` frames (the last plane's partial byte may wait for the
+/// next one), against one intra period of delay offline. With a rate, skipped frames (repeats)
+/// are counted only when the next plane arrives.
+#[test]
+fn low_delay_output_follows_each_frame() {
+    let fps = 25.0;
+    let frames = demo_motion(DemoBody::Subset66, 120, fps);
+    for (low_delay, target) in [(true, None), (true, Some(8.0)), (false, None)] {
+        let mut enc = Encoder::new(EncoderConfig {
+            frame_rate: fps,
+            low_delay,
+            target_kbps: target,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut dec = StreamingDecoder::new();
+        let mut pending: Vec<u8> = Vec::new();
+        let mut decoded = 0usize;
+        let mut worst_lag = 0usize;
+        for (t, f) in frames.iter().enumerate() {
+            enc.push_frame(f).unwrap();
+            pending.extend(enc.take_bytes());
+            loop {
+                let (used, ev) = dec.update(&pending).unwrap();
+                pending.drain(..used);
+                match ev {
+                    Decoded::Frame(_) => decoded += 1,
+                    Decoded::NeedMoreData | Decoded::End => break,
+                }
+            }
+            worst_lag = worst_lag.max(t + 1 - decoded);
+        }
+        if low_delay && target.is_none() {
+            assert!(worst_lag <= 1, "{worst_lag} frames behind");
+        } else if low_delay {
+            // Frames skipped for the rate are repeats of the one shown, announced by the next
+            // plane: the picture is not late, the count is.
+            assert!(
+                worst_lag <= 1 + 8,
+                "target {target:?}: {worst_lag} frames behind"
+            );
+        } else {
+            assert!(worst_lag >= 24, "offline buffers a period: {worst_lag}");
+        }
+    }
+}
+
+/// With a rate and no look-ahead: the stream stays near the target once the first periods have
+/// shown the motion, every frame is decoded, and BAPs that do not move are left out.
+#[test]
+fn low_delay_rate_stays_near_the_target() {
+    let fps = 25.0;
+    let frames = demo_motion(DemoBody::Full, 500, fps);
+    for target in [4.0, 16.0, 32.0] {
+        let cfg = EncoderConfig {
+            frame_rate: fps,
+            low_delay: true,
+            target_kbps: Some(target),
+            ..Default::default()
+        };
+        let (bytes, report) = fba_codec::encode(&frames, &cfg).unwrap();
+        let back = decode(&bytes).unwrap();
+        assert_eq!(back.frames.len(), frames.len());
+        let kbps = 8.0 * bytes.len() as f64 / (frames.len() as f64 / fps) / 1000.0;
+        assert!(
+            kbps <= target * 1.15 && (kbps >= target * 0.85 || report.rate_quants[1] > 0),
+            "target {target}: {kbps:.2} kbps, quants {:?}",
+            report.rate_quants
+        );
+    }
+}
