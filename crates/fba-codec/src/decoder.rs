@@ -1,4 +1,4 @@
-//! Decoding the FBA elementary stream (BAPs, predictive mode).
+//! Decoding the FBA elementary stream (BAPs, predictive and segment mode).
 //!
 //! [`StreamingDecoder`] is the push core: bytes in, events out, the same frames however the input
 //! is cut into chunks (STYLE §5). [`Decoder`] pulls from any `Read` on top of it.
@@ -11,12 +11,19 @@
 //! Output (DECISIONS §4): every frame carries each BAP decoded so far; a BAP that is no longer
 //! coded keeps its last value. Frames skipped before a plane (`skip_frames`) are output as
 //! repeats of the previous frame (DECISIONS §9).
+//!
+//! Segment mode (`coding_type = 1`, [`crate::segment`]): an intra plane whose header says
+//! `coding_type = 1` is an intra segment, and the P planes after it are inter segments. A
+//! segment plane carries up to 16 frames; they are output one by one once the whole plane has
+//! decoded (the mode's latency), the first with the plane's [`PlaneInfo`], the others with none.
 
 use crate::arith::{AdaptiveModel, ArithDecoder, SegmentError, UniformModel};
 use crate::error::DecodeError;
 use crate::limits::Limits;
 use crate::placement::{self, Placement, UserData};
 use crate::quant::{qstep, range_bound};
+use crate::segment::read::{SegBap, read_segment};
+use crate::segment::{CODING_TYPE_SEGMENT, SEG_LENGTH, Steps};
 use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeKind, TimeCode};
 use fba_core::bits::{BitReader, EndOfData, SegmentEnd, start_code};
 use fba_core::{BapFrame, BapId, BapMask, GROUPS, NUM_BAPS};
@@ -38,7 +45,8 @@ pub enum Decoded {
 pub struct FrameInfo {
     /// Frame number, 0-based, repeats included.
     pub number: u32,
-    /// The plane that produced the frame; `None` for a repeat (a skipped frame).
+    /// The plane that produced the frame; `None` for a repeat (a skipped frame) and for the
+    /// frames of a segment after its first.
     pub plane: Option<PlaneInfo>,
 }
 
@@ -55,6 +63,8 @@ pub struct PlaneInfo {
     pub skip_frames: u32,
     /// Whether it came after a plane start code.
     pub start_code: bool,
+    /// Frames the plane carries: 1 in predictive mode, the segment's length in segment mode.
+    pub frames: u32,
 }
 
 /// The coding parameters of the last intra plane.
@@ -71,6 +81,9 @@ pub struct IntraInfo {
     pub suggested_gender: bool,
     /// The time code, if sent.
     pub time_code: Option<TimeCode>,
+    /// `coding_type`: 0 predictive, 1 segment mode (whose `ranges` are all 0: they bound
+    /// nothing there).
+    pub coding_type: u8,
 }
 
 /// Decoding state of one coded BAP (allocated only for coded BAPs), in coding order like
@@ -176,6 +189,13 @@ pub struct StreamingDecoder {
     pending_applied: bool,
     stats: StreamStats,
     failed: Option<String>,
+    /// Segment mode: the coded BAPs' state (empty in predictive mode).
+    seg_baps: Vec<SegBap>,
+    /// Segment mode: the decoded values of the latest segment, per coded BAP.
+    seg_values: Vec<[i64; SEG_LENGTH]>,
+    /// Segment mode: frames in the latest segment and the next one to output.
+    seg_len: usize,
+    seg_next: usize,
 }
 
 impl Default for StreamingDecoder {
@@ -215,6 +235,10 @@ impl StreamingDecoder {
             pending_applied: false,
             stats: StreamStats::default(),
             failed: None,
+            seg_baps: Vec::new(),
+            seg_values: Vec::new(),
+            seg_len: 0,
+            seg_next: 0,
         }
     }
 
@@ -319,7 +343,9 @@ impl StreamingDecoder {
     /// Bytes of decoding state held for the coded BAPs (models and per-BAP state), excluding the
     /// input buffer and the output frame.
     pub fn state_bytes(&self) -> usize {
-        self.baps.capacity() * std::mem::size_of::<CodedBap>()
+        self.seg_baps.capacity() * std::mem::size_of::<SegBap>()
+            + self.seg_values.capacity() * std::mem::size_of::<[i64; SEG_LENGTH]>()
+            + self.baps.capacity() * std::mem::size_of::<CodedBap>()
             + self
                 .baps
                 .iter()
@@ -363,10 +389,18 @@ impl StreamingDecoder {
                 return self.emit(None);
             }
             if let Some(p) = self.pending_plane.take() {
-                if !self.pending_applied {
+                if self.is_segment_mode() {
+                    self.apply_segment_frame(0);
+                    self.seg_next = 1;
+                } else if !self.pending_applied {
                     self.apply_values();
                 }
                 return self.emit(Some(p));
+            }
+            if self.seg_next < self.seg_len {
+                self.apply_segment_frame(self.seg_next);
+                self.seg_next += 1;
+                return self.emit(None);
             }
             match self.phase {
                 Phase::Ended => return Ok(Decoded::End),
@@ -518,7 +552,13 @@ impl StreamingDecoder {
         let mut r = BitReader::new(buf);
         r.seek(at);
         let header = PlaneHeader::read(&mut r, base, self.limits.max_skip_frames)?;
-        if self.next_number + header.skip_frames as u64 >= self.limits.max_frames {
+        // A segment may carry 16 frames: count them all against the limit.
+        let carried = if header.is_intra || !self.is_segment_mode() {
+            1
+        } else {
+            SEG_LENGTH as u64
+        };
+        if self.next_number + header.skip_frames as u64 + carried > self.limits.max_frames {
             return Err(DecodeError::Limit {
                 what: "frames per stream",
                 bit: base + at,
@@ -527,8 +567,12 @@ impl StreamingDecoder {
         // Frames skipped before the plane repeat the current frame: only without them may the
         // plane write its values into it right away.
         self.pending_applied = false;
+        let mut frames = 1;
         if header.is_intra {
             self.intra_plane(&mut r, &header, base)?;
+            if self.is_segment_mode() {
+                frames = self.seg_len as u32;
+            }
         } else {
             if self.intra.is_none() {
                 return Err(DecodeError::malformed_because(
@@ -537,7 +581,12 @@ impl StreamingDecoder {
                     "a P plane before the first intra plane".into(),
                 ));
             }
-            self.p_plane(&mut r, base, header.skip_frames == 0)?;
+            if self.is_segment_mode() {
+                self.inter_segment(&mut r, base)?;
+                frames = self.seg_len as u32;
+            } else {
+                self.p_plane(&mut r, base, header.skip_frames == 0)?;
+            }
         }
         self.pos = r.pos();
         self.stats.planes += 1;
@@ -551,14 +600,90 @@ impl StreamingDecoder {
             bits: base + r.pos() - start_bit,
             skip_frames: header.skip_frames,
             start_code,
+            frames,
         });
         Ok(())
+    }
+
+    /// True when the latest intra plane was an intra segment.
+    fn is_segment_mode(&self) -> bool {
+        self.intra
+            .as_ref()
+            .is_some_and(|i| i.coding_type == CODING_TYPE_SEGMENT)
+    }
+
+    /// An intra segment after its intra BAP header: fresh per-BAP state, then the segment.
+    fn intra_segment(
+        &mut self,
+        r: &mut BitReader<'_>,
+        header: &PlaneHeader,
+        h: IntraBapHeader,
+        base: u64,
+    ) -> Step<()> {
+        let mut baps = Vec::with_capacity(h.mask.count());
+        for g in &GROUPS {
+            for id in h.mask.in_group(g) {
+                baps.push(SegBap {
+                    id,
+                    steps: Steps::of(id, h.bap_quant),
+                    dc_level: 0,
+                });
+            }
+        }
+        let seg = read_segment(r, base, true, &baps)?;
+        // Commit.
+        let ranges = baps.iter().map(|b| (b.id, [0i64; 4])).collect();
+        self.seg_baps = baps;
+        self.commit_segment(seg);
+        self.baps.clear();
+        self.intra = Some(IntraInfo {
+            bap_quant: h.bap_quant,
+            mask: h.mask,
+            ranges,
+            suggested_gender: h.suggested_gender,
+            time_code: header.time_code,
+            coding_type: CODING_TYPE_SEGMENT,
+        });
+        if header.frame_rate.is_some() {
+            self.frame_rate = header.frame_rate;
+        }
+        self.stats.intra_planes += 1;
+        Ok(())
+    }
+
+    /// An inter segment for the current BAPs.
+    fn inter_segment(&mut self, r: &mut BitReader<'_>, base: u64) -> Step<()> {
+        let seg = read_segment(r, base, false, &self.seg_baps)?;
+        self.commit_segment(seg);
+        Ok(())
+    }
+
+    fn commit_segment(&mut self, seg: crate::segment::read::DecodedSegment) {
+        for (b, &dc) in self.seg_baps.iter_mut().zip(&seg.dc_levels) {
+            b.dc_level = dc;
+        }
+        self.seg_values = seg.values;
+        self.seg_len = seg.len;
+        self.seg_next = 0;
+    }
+
+    /// Writes frame `i` of the latest segment into the output frame (with any placement offset,
+    /// saturated to i32: a reconstruction may overshoot the input's range by its error bound).
+    fn apply_segment_frame(&mut self, i: usize) {
+        for (b, v) in self.seg_baps.iter().zip(&self.seg_values) {
+            let x = v[i] + self.placement.offset(b.id);
+            self.current
+                .set(b.id, x.clamp(i32::MIN as i64, i32::MAX as i64) as i32);
+        }
     }
 
     /// An intra plane after its plane header: the intra BAP header, the intra values, then the
     /// commit of the new per-BAP state (models reset over the new P ranges, in the old memory).
     fn intra_plane(&mut self, r: &mut BitReader<'_>, header: &PlaneHeader, base: u64) -> Step<()> {
         let intra = IntraBapHeader::read(r, base)?;
+        if intra.coding_type == CODING_TYPE_SEGMENT {
+            return self.intra_segment(r, header, intra, base);
+        }
         let info = self.intra_ranges(&intra, base + r.pos())?;
         let q = info.bap_quant;
         // Intra values: uniform models over the intra range (DECISIONS §9 *Models*).
@@ -608,6 +733,9 @@ impl StreamingDecoder {
                 }),
             }
         }
+        self.seg_baps.clear();
+        self.seg_len = 0;
+        self.seg_next = 0;
         self.intra = Some(IntraInfo {
             time_code: header.time_code,
             ..info
@@ -719,6 +847,7 @@ impl StreamingDecoder {
             ranges,
             suggested_gender: h.suggested_gender,
             time_code: None,
+            coding_type: h.coding_type,
         })
     }
 

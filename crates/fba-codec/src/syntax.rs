@@ -1,4 +1,4 @@
-//! Fixed-length syntax of the FBA stream: plane header and intra BAP header.
+//! Fixed-length syntax of the FBA stream: plane header and intra BAP header (both modes).
 //!
 //! `spec/MPEG4_BODY.md` §3.2 (plane header) and §3.3 (BAP part), with DECISIONS §5 (ranges on
 //! every intra plane), §9 (*Range-set markers*, *Frame rate*, *skip_frames*). BAPs only: a plane
@@ -312,14 +312,8 @@ impl IntraBapHeader {
             }
         }
         let suggested_gender = r.read_bit().map_err(end("suggested_gender"))?;
-        let ct_at = at(r);
+        // 0 predictive, 1 segment mode ([`crate::segment`]); the range sets follow in both.
         let coding_type = r.read_bit().map_err(end("coding_type"))? as u8;
-        if coding_type == 1 {
-            return Err(DecodeError::Unsupported {
-                what: "DCT segment mode (coding_type 1)",
-                bit: ct_at,
-            });
-        }
         let mut flags = [false; 4];
         for f in &mut flags {
             *f = r.read_bit().map_err(end("is_new_range"))?;
@@ -570,14 +564,8 @@ mod tests {
             }
         }
         let suggested_gender = r.read_bit().map_err(end("suggested_gender"))?;
-        let ct_at = at(r);
+        // 0 predictive, 1 segment mode ([`crate::segment`]); the range sets follow in both.
         let coding_type = r.read_bit().map_err(end("coding_type"))? as u8;
-        if coding_type == 1 {
-            return Err(DecodeError::Unsupported {
-                what: "DCT segment mode (coding_type 1)",
-                bit: ct_at,
-            });
-        }
         let mut flags = [false; 4];
         for f in &mut flags {
             *f = r.read_bit().map_err(end("is_new_range"))?;
@@ -640,7 +628,7 @@ mod tests {
             bap_quant: next(),
             mask,
             suggested_gender: seed % 3 == 0,
-            coding_type: 0,
+            coding_type: (seed % 2) as u8,
             ranges,
         }
     }
