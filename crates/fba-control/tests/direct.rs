@@ -1,0 +1,411 @@
+//! Direct control: IK reach and limits, calibration, the tracker file and OSC readers, live UDP,
+//! and the accuracy regression bound on a shared capture.
+
+use fba_body::pose::forward_kinematics_with;
+use fba_body::skeleton::{Skeleton, joint_index};
+use fba_control::direct::DirectControl;
+use fba_control::direct::accuracy::reconstruct;
+use fba_control::direct::calibrate::{Calibration, CalibrationPose};
+use fba_control::direct::ik::{Goals, Ik, IkOptions, JointGoal, Values, limit, two_bone};
+use fba_control::direct::synth::{Rng, SIX, SynthOptions, synthesize};
+use fba_control::direct::tracker::{
+    JsonLinesReader, NUM_ROLES, Role, TrackerError, TrackerFrame, read_jsonl,
+};
+use fba_control::direct::vmc::{self, OscArg, OscMessage, ReceiveBound, VmcReceiver};
+use fba_core::{BapId, NUM_BAPS};
+use glam::{DMat3, DVec3};
+use std::path::PathBuf;
+
+fn zero() -> Box<Values> {
+    Box::new([0.0; NUM_BAPS + 1])
+}
+
+fn set(v: &mut Values, name: &str, deg: f64) {
+    v[BapId::from_name(name).unwrap().index() as usize] = deg.to_radians() / 1e-5;
+}
+
+/// A body posture with the given arm and leg angles.
+fn posture(rng: &mut Rng) -> Box<Values> {
+    let mut v = zero();
+    let mut r = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
+    for s in ["l", "r"] {
+        set(&mut v, &format!("{s}_shoulder_flexion"), r(-80.0, 40.0));
+        set(&mut v, &format!("{s}_shoulder_abduct"), r(-40.0, 40.0));
+        set(&mut v, &format!("{s}_shoulder_twisting"), r(-30.0, 30.0));
+        set(&mut v, &format!("{s}_elbow_flexion"), r(5.0, 120.0));
+        set(&mut v, &format!("{s}_wrist_flexion"), r(-20.0, 20.0));
+        set(&mut v, &format!("{s}_hip_flexion"), r(0.0, 60.0));
+        set(&mut v, &format!("{s}_knee_flexion"), r(-80.0, -5.0));
+        set(&mut v, &format!("{s}_ankle_flexion"), r(-20.0, 20.0));
+    }
+    set(&mut v, "vt6_tilt", r(-10.0, 25.0));
+    v
+}
+
+fn goals_of(skel: &Skeleton, v: &Values, roles: &[Role]) -> Goals {
+    let fk = forward_kinematics_with(skel, |b| v[b.index() as usize]);
+    let mut g: Goals = [None; NUM_ROLES];
+    for &r in roles {
+        let j = joint_index(r.joint_name()).unwrap();
+        g[r.index()] = Some(JointGoal {
+            position: fk.position[j],
+            rotation: fk.rotation[j],
+        });
+    }
+    g
+}
+
+#[test]
+fn ik_reaches_reachable_targets_within_a_millimetre() {
+    let skel = Skeleton::hanim();
+    let mut rng = Rng::new(7);
+    let mut ik = Ik::new(skel.clone(), IkOptions::default());
+    for _ in 0..40 {
+        let v = posture(&mut rng);
+        let goals = goals_of(&skel, &v, &SIX);
+        ik.solve(&goals);
+        for r in SIX {
+            let j = joint_index(r.joint_name()).unwrap();
+            let want = goals[r.index()].unwrap().position;
+            let e = (ik.positions()[j] - want).length();
+            assert!(e < 1e-3, "{} off by {:.3} mm", r.name(), e * 1e3);
+        }
+    }
+}
+
+#[test]
+fn ik_clamps_unreachable_targets_toward_them() {
+    let skel = Skeleton::hanim();
+    let mut ik = Ik::new(
+        skel.clone(),
+        IkOptions {
+            clavicles: false,
+            ..IkOptions::default()
+        },
+    );
+    let mut g = goals_of(&skel, &zero(), &SIX);
+    let wrist = joint_index("l_wrist").unwrap();
+    let shoulder = joint_index("l_shoulder").unwrap();
+    let far = skel.centre(shoulder) + DVec3::new(2.0, 0.3, 0.5);
+    g[Role::LeftHand.index()] = Some(JointGoal {
+        position: far,
+        rotation: DMat3::IDENTITY,
+    });
+    ik.solve(&g);
+    let p = ik.positions();
+    let reach = skel.bone(joint_index("l_elbow").unwrap()).length() + skel.bone(wrist).length();
+    let d = p[wrist] - p[shoulder];
+    assert!(d.length() <= reach + 1e-6, "stretched beyond the arm");
+    assert!(
+        d.length() > reach * 0.98,
+        "not stretched out: {} of {}",
+        d.length(),
+        reach
+    );
+    let toward = d.normalize().dot((far - p[shoulder]).normalize());
+    assert!(toward > 0.999, "points {:.4} toward the target", toward);
+    assert!(ik.values().iter().all(|x| x.is_finite()));
+    // The analytic core alone.
+    let tb = two_bone(DVec3::ZERO, 0.3, 0.25, DVec3::new(0.0, -1.0, 0.0), DVec3::Z);
+    assert!(!tb.reached && (tb.end.length() - 0.55).abs() < 1e-6);
+}
+
+#[test]
+fn joint_limits_hold_for_any_goals() {
+    let skel = Skeleton::hanim();
+    let mut rng = Rng::new(11);
+    let mut ik = Ik::new(skel.clone(), IkOptions::default());
+    for _ in 0..60 {
+        let mut g: Goals = [None; NUM_ROLES];
+        for r in SIX {
+            let p = DVec3::new(rng.normal(), rng.normal() + 1.0, rng.normal());
+            let q = DMat3::from_axis_angle(rng.unit(), rng.uniform() * 6.0);
+            g[r.index()] = Some(JointGoal {
+                position: p,
+                rotation: q,
+            });
+        }
+        ik.solve(&g);
+        for b in ik.driven().iter() {
+            let x = ik.values()[b.index() as usize];
+            assert!(x.is_finite(), "{}", b.info().name);
+            if let Some((lo, hi)) = limit(b) {
+                assert!(
+                    (lo..=hi).contains(&x),
+                    "{} = {x} outside [{lo}, {hi}]",
+                    b.info().name
+                );
+            }
+        }
+    }
+    // The knees never bend the wrong way, whatever the goal.
+    let k = BapId::from_name("l_knee_flexion").unwrap();
+    assert!(limit(k).unwrap().1 < 30.5f64.to_radians() / 1e-5);
+}
+
+#[test]
+fn calibration_recovers_mounts_and_scale() {
+    let skel = Skeleton::hanim();
+    let opts = SynthOptions::default();
+    let mut rng = Rng::new(3);
+    let clip: Vec<Box<Values>> = (0..5).map(|_| posture(&mut rng)).collect();
+    let s = synthesize(&skel, &clip, 30.0, &opts);
+    assert_eq!(s.calibration.len(), 30);
+    let cal = Calibration::from_pose(&skel, CalibrationPose::TPose, &s.calibration, None).unwrap();
+    assert!((cal.scale - 1.0).abs() < 0.07, "scale {}", cal.scale);
+    let cal =
+        Calibration::from_pose(&skel, CalibrationPose::TPose, &s.calibration, Some(1.0)).unwrap();
+    for r in SIX {
+        let m = cal.mounts[r.index()].unwrap();
+        let t = s.mounts[r.index()].unwrap();
+        assert!((m.offset - t.offset).length() < 1e-9, "{}", r.name());
+        assert!(m.rotation.dot(t.rotation).abs() > 1.0 - 1e-12);
+    }
+    // Calibrated goals put every tracked joint back where it was.
+    for (f, v) in s.frames.iter().zip(&clip) {
+        let want = goals_of(&skel, v, &SIX);
+        let got = cal.goals(f);
+        for r in SIX {
+            let (a, b) = (want[r.index()].unwrap(), got[r.index()].unwrap());
+            assert!((a.position - b.position).length() < 1e-9);
+        }
+    }
+    assert_eq!(
+        Calibration::from_pose(&skel, CalibrationPose::TPose, &[], None),
+        Err(fba_control::direct::calibrate::CalibrationError::NoFrames)
+    );
+}
+
+#[test]
+fn synthesis_is_seeded() {
+    let skel = Skeleton::hanim();
+    let clip = vec![zero(); 20];
+    let o = SynthOptions {
+        noise_m: 0.01,
+        dropouts_per_s: 3.0,
+        dropout_s: 0.1,
+        ..SynthOptions::default()
+    };
+    let a = synthesize(&skel, &clip, 30.0, &o);
+    let b = synthesize(&skel, &clip, 30.0, &o);
+    let c = synthesize(
+        &skel,
+        &clip,
+        30.0,
+        &SynthOptions {
+            seed: 2,
+            ..o.clone()
+        },
+    );
+    assert_eq!(a.frames, b.frames);
+    assert_ne!(a.frames, c.frames);
+}
+
+#[test]
+fn a_short_dropout_is_held_a_long_one_falls_back() {
+    let skel = Skeleton::hanim();
+    let mut ctl = DirectControl::new(skel.clone(), Calibration::identity(), IkOptions::default());
+    let mut v = zero();
+    set(&mut v, "l_shoulder_flexion", -70.0);
+    let g = goals_of(&skel, &v, &SIX);
+    let wrist = joint_index("l_wrist").unwrap();
+    let frame = |t: f64, with_hand: bool| {
+        let mut f = TrackerFrame::new(t);
+        for r in SIX {
+            if r != Role::LeftHand || with_hand {
+                let x = g[r.index()].unwrap();
+                f.set(
+                    r,
+                    Some(fba_control::direct::tracker::TrackerPose::new(
+                        x.position, x.rotation,
+                    )),
+                );
+            }
+        }
+        f
+    };
+    ctl.step(&frame(0.0, true));
+    let held = ctl.ik().positions()[wrist];
+    ctl.step(&frame(0.1, false));
+    assert!((ctl.ik().positions()[wrist] - held).length() < 1e-3, "held");
+    ctl.step(&frame(1.0, false));
+    assert!(
+        (ctl.ik().positions()[wrist] - held).length() > 0.1,
+        "fell back to hanging"
+    );
+}
+
+#[test]
+fn json_lines_errors_name_the_line() {
+    let text = "{\"t\": 0.0, \"head\": {\"p\": [0, 1.6, 0], \"q\": [0, 0, 0, 1]}}\n{\"t\": 0.1, \"head\": {\"p\": [0, NaN, 0], \"q\": [0, 0, 0, 1]}}\n{\"t\": 0.2, \"head\": {\"p\": [0, 1.6, 0], \"q\": [0, 0, 0, 0]}}\n{\"t\": 0.1}\n";
+    match read_jsonl(text) {
+        Err(TrackerError::Line { line: 2, message }) => {
+            assert!(message.contains("not JSON"), "{message}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let errs: Vec<String> = JsonLinesReader::new(text.as_bytes())
+        .filter_map(|r| r.err().map(|e| e.to_string()))
+        .collect();
+    assert_eq!(errs.len(), 2, "{errs:?}");
+    assert!(
+        errs[1].starts_with("line 3:") && errs[1].contains("norm"),
+        "{errs:?}"
+    );
+    let long = format!(
+        "{{\"t\": 0, \"x\": \"{}\"}}\n{{\"t\": 1}}\n",
+        "a".repeat(70_000)
+    );
+    let items: Vec<_> = JsonLinesReader::new(long.as_bytes()).collect();
+    assert!(
+        items[0]
+            .as_ref()
+            .unwrap_err()
+            .to_string()
+            .contains("longer than")
+    );
+    assert!(items[1].is_ok(), "the next line still reads");
+}
+
+#[test]
+fn osc_parser_rejects_garbage_without_panic() {
+    let mut rng = Rng::new(5);
+    let good = vmc::frame_bundle(&{
+        let mut f = TrackerFrame::new(1.0);
+        f.set(
+            Role::Head,
+            Some(fba_control::direct::tracker::TrackerPose::new(
+                DVec3::Y,
+                DMat3::IDENTITY,
+            )),
+        );
+        f
+    });
+    for _ in 0..5000 {
+        let mut b = good.clone();
+        let k = (rng.uniform() * b.len() as f64) as usize;
+        b[k] ^= 1 << ((rng.uniform() * 8.0) as u32);
+        let cut = (rng.uniform() * b.len() as f64) as usize;
+        let _ = VmcReceiver::new().feed(&b, 0.0);
+        let _ = VmcReceiver::new().feed(&b[..cut], 0.0);
+    }
+    // A NaN reading is rejected with a reason.
+    let m = OscMessage {
+        address: "/VMC/Ext/Tra/Pos".into(),
+        args: std::iter::once(OscArg::Str("head".into()))
+            .chain([0.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 1.0].map(OscArg::Float))
+            .collect(),
+    };
+    let e = VmcReceiver::new()
+        .feed(&vmc::encode_message(&m), 0.0)
+        .unwrap_err();
+    assert!(e.to_string().contains("not finite"), "{e}");
+}
+
+#[test]
+fn vmc_over_real_udp() {
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = sock.local_addr().unwrap();
+    let sender = std::thread::spawn(move || {
+        let tx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        for i in 0..40 {
+            let mut f = TrackerFrame::new(i as f64 / 30.0);
+            f.set(
+                Role::RightHand,
+                Some(fba_control::direct::tracker::TrackerPose::new(
+                    DVec3::new(-0.2, 0.9, 0.1 * i as f64 / 40.0),
+                    DMat3::IDENTITY,
+                )),
+            );
+            tx.send_to(&vmc::frame_bundle(&f), addr).unwrap();
+            if i == 3 {
+                tx.send_to(b"garbage!", addr).unwrap();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+    });
+    let mut got = Vec::new();
+    let rep = vmc::receive(
+        &sock,
+        &mut VmcReceiver::new(),
+        ReceiveBound {
+            frames: Some(10),
+            seconds: Some(5.0),
+        },
+        |f| got.push(f),
+    )
+    .unwrap();
+    sender.join().unwrap();
+    assert_eq!(got.len(), 10);
+    assert_eq!(rep.rejected, 1, "{rep:?}");
+    assert!(got.windows(2).all(|w| w[1].time > w[0].time));
+    let p = got[5].get(Role::RightHand).unwrap().position;
+    assert!((p.x + 0.2).abs() < 1e-6, "{p}");
+}
+
+fn shared_clip(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/bvh/bandai_namco")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        println!("skipped: {} is absent", p.display());
+        None
+    }
+}
+
+#[test]
+fn accuracy_on_a_shared_walk() {
+    let Some(path) = shared_clip("dataset-1_walk_normal_001.bvh") else {
+        return;
+    };
+    let bvh = fba_formats::read_bvh(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let r = fba_formats::retarget::bvh_to_bap(&bvh, &Default::default()).unwrap();
+    let joints: Vec<usize> = r
+        .report
+        .mapped
+        .iter()
+        .filter_map(|(_, h)| joint_index(h))
+        .collect();
+    let spine = joints
+        .iter()
+        .copied()
+        .filter(|&j| {
+            ["vl", "vt", "vc"]
+                .iter()
+                .any(|p| fba_body::skeleton::default_joints()[j].name.starts_with(p))
+        })
+        .collect();
+    let ik = IkOptions {
+        spine,
+        ..IkOptions::default()
+    };
+    let exact = reconstruct(
+        &r.skeleton,
+        &r.values,
+        r.fps,
+        &joints,
+        &SynthOptions::default(),
+        ik.clone(),
+    );
+    let noisy = reconstruct(
+        &r.skeleton,
+        &r.values,
+        r.fps,
+        &joints,
+        &SynthOptions {
+            noise_m: 0.01,
+            noise_rad: 1f64.to_radians(),
+            ..SynthOptions::default()
+        },
+        ik.clone(),
+    );
+    let (e, n) = (exact.accuracy.stats(), noisy.accuracy.stats());
+    println!("walk: exact {e:?}\nnoisy {n:?}");
+    assert_eq!(exact.frames.len(), r.values.len());
+    // The issue's targets, on one clip.
+    assert!(e.mean_cm <= 1.5, "{e:?}");
+    assert!(n.mean_cm <= 2.5, "{n:?}");
+    assert!(e.mean_cm < n.mean_cm);
+}
