@@ -94,9 +94,7 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
             out.extend(b);
         }
         let (rest, rep) = enc.finish().expect("finish");
-        if std::env::var_os("SWEEP_DEBUG").is_some() {
-            eprintln!("{rep:?}");
-        }
+        let debug = std::env::var_os("SWEEP_DEBUG").is_some();
         out.extend(rest);
         let back = decode(&out).expect("decode");
         let mut acc = ErrorAccumulator::new(c.joints.clone());
@@ -104,6 +102,22 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
             acc.add(&c.body, r, d);
         }
         let e = acc.stats();
+        if debug {
+            eprintln!(
+                "p99 {:.3} max {:.3}: intra {} skipped {} catch_up {} overflow {} quants {:?}",
+                e.p99_cm,
+                e.max_cm,
+                rep.intra_planes,
+                rep.skipped_frames,
+                rep.catch_up,
+                rep.overflow_intra,
+                rep.rate_quants
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, n)| **n > 0)
+                    .collect::<Vec<_>>()
+            );
+        }
         bits += 8 * out.len() as u64;
         frames += c.frames.len() as u64;
         secs += c.frames.len() as f64 / c.fps;
@@ -169,12 +183,20 @@ fn main() {
     println!("| bap_quant | tolerance cm | bits/frame | kbps | p99 cm | max cm |");
     println!("|---|---|---|---|---|---|");
     for &q in qs {
-        for tol in [None, Some(0.05), Some(0.1), Some(0.2), Some(0.4)] {
+        for tol in std::env::var("SWEEP_TOL")
+            .ok()
+            .map(|v| v.split(',').map(|x| x.parse().ok()).collect())
+            .unwrap_or_else(|| vec![None, Some(0.05), Some(0.1), Some(0.2), Some(0.4)])
+        {
             let o = run(&clips, &|c| EncoderConfig {
                 bap_quant: q,
                 frame_rate: c.fps,
                 weights: Some(c.weights.clone()),
                 tolerance_cm: tol,
+                intra_period: std::env::var("SWEEP_PERIOD_S")
+                    .ok()
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .map(|s| (s * c.fps).round() as u32),
                 ..Default::default()
             });
             let t = tol.map(|t| format!("{t}")).unwrap_or_else(|| "—".into());

@@ -3,6 +3,7 @@
 use crate::motion::{BvhInput, bdp_path, find_bdp, read_motion, write_bdp, write_motion};
 use anyhow::{Context, Result, bail};
 use fba_body::metric::ErrorAccumulator;
+use fba_codec::segment::{SEG_LENGTH, SegmentConfig, SegmentReport, encode_segments};
 use fba_codec::{
     Decoder, EncodeReport, EncoderConfig, decode as decode_bytes, encode as encode_frames,
 };
@@ -141,21 +142,82 @@ fn report_notes(r: &EncodeReport) -> Vec<String> {
     .collect()
 }
 
-/// `--kbps` and `--max-error`.
+/// `--mode`: how `fba encode` and `fba eval` code the motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum CodingMode {
+    /// Predictive mode: every frame coded as it comes, adaptive arithmetic coding.
+    #[default]
+    Predictive,
+    /// Segment mode: 16-frame DCT segments, variable-length codes (coding_type 1).
+    Segment,
+}
+
+impl CodingMode {
+    /// The name used in reports and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CodingMode::Predictive => "predictive",
+            CodingMode::Segment => "segment",
+        }
+    }
+}
+
+/// `--kbps`, `--max-error` and `--mode`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RateArgs {
     /// Target bit rate.
     pub kbps: Option<f64>,
     /// Largest 99th-percentile vertex error, cm.
     pub max_error: Option<f64>,
+    /// Coding mode.
+    pub mode: CodingMode,
+    /// Predictive mode without look-ahead ([`EncoderConfig::low_delay`]).
+    pub low_delay: bool,
+}
+
+/// The segment encoder's settings from the predictive ones (the fields both modes share).
+pub fn segment_config(cfg: &EncoderConfig) -> SegmentConfig {
+    SegmentConfig {
+        bap_quant: cfg.bap_quant,
+        intra_period: cfg.intra_period,
+        frame_rate: cfg.frame_rate,
+        plane_start_codes: cfg.plane_start_codes,
+        mask: cfg.mask,
+        target_kbps: cfg.target_kbps,
+    }
+}
+
+/// What either encoder did, for the summary line.
+enum Report {
+    Predictive(EncodeReport),
+    Segment(SegmentReport),
+}
+
+/// Encodes `frames` at `cfg` in `mode`.
+fn encode_in(
+    frames: &[BapFrame],
+    cfg: &EncoderConfig,
+    mode: CodingMode,
+) -> Result<(Vec<u8>, Report)> {
+    Ok(match mode {
+        CodingMode::Predictive => {
+            let (b, r) = encode_frames(frames, cfg)?;
+            (b, Report::Predictive(r))
+        }
+        CodingMode::Segment => {
+            let (b, r) = encode_segments(frames, &segment_config(cfg))?;
+            (b, Report::Segment(r))
+        }
+    })
 }
 
 /// Encodes at `cfg` and measures the object-space error on `body`.
 fn measure(
     m: &crate::motion::Motion,
     cfg: &EncoderConfig,
+    mode: CodingMode,
 ) -> Result<(Vec<u8>, fba_body::ErrorStats)> {
-    let (bytes, _) = encode_frames(&m.frames, cfg)?;
+    let (bytes, _) = encode_in(&m.frames, cfg, mode)?;
     let back = decode_bytes(&bytes).context("decoding fba's own stream")?;
     let body = m.skeleton();
     let reference = hold_absent(&m.frames);
@@ -172,6 +234,7 @@ fn quant_for_error(
     m: &crate::motion::Motion,
     base: &EncoderConfig,
     cm: f64,
+    mode: CodingMode,
 ) -> Result<(u8, fba_body::ErrorStats)> {
     let at = |q: u8| {
         measure(
@@ -180,6 +243,7 @@ fn quant_for_error(
                 bap_quant: q,
                 ..base.clone()
             },
+            mode,
         )
         .map(|(_, e)| e)
     };
@@ -228,14 +292,24 @@ pub fn encode(
         report_retarget(input, r);
     }
     let frame_rate = fps.unwrap_or(m.fps);
+    let mode = rate.mode;
+    if mode == CodingMode::Segment && skip {
+        bail!(
+            "--skip-unchanged applies to predictive mode only (segment mode codes held values in its DCT)"
+        );
+    }
     let cfg = EncoderConfig {
         bap_quant: quant,
         intra_period,
         frame_rate,
         plane_start_codes: starts,
         skip_unchanged: skip,
+        low_delay: rate.low_delay,
         ..Default::default()
     };
+    if rate.low_delay && mode == CodingMode::Segment {
+        bail!("--low-delay applies to predictive mode (segment mode has one segment of delay)");
+    }
     let mut cfg = cfg;
     let mut quant = quant;
     if let Some(kbps) = rate.kbps {
@@ -250,7 +324,8 @@ pub fn encode(
         if !(cm.is_finite() && cm > 0.0) {
             bail!("--max-error must be a positive number of centimetres, got {cm}");
         }
-        let (q, e) = quant_for_error(&m, &cfg, cm).with_context(|| input.display().to_string())?;
+        let (q, e) =
+            quant_for_error(&m, &cfg, cm, mode).with_context(|| input.display().to_string())?;
         say!(
             "--max-error {cm} cm: quant {q} (p99 {:.4} cm, max {:.4} cm)",
             e.p99_cm,
@@ -260,7 +335,7 @@ pub fn encode(
         quant = q;
     }
     let (bytes, report) =
-        encode_frames(&m.frames, &cfg).with_context(|| input.display().to_string())?;
+        encode_in(&m.frames, &cfg, mode).with_context(|| input.display().to_string())?;
     write_file(output, &bytes)?;
     if let Some(bdp) = &m.bdp {
         let p = bdp_path(output);
@@ -272,21 +347,48 @@ pub fn encode(
         .last()
         .map(|f| f.mask().count())
         .unwrap_or(0);
+    let planes = match &report {
+        Report::Predictive(r) => format!(
+            "{} planes ({} intra, {} skipped frames)",
+            r.planes, r.intra_planes, r.skipped_frames
+        ),
+        Report::Segment(r) => format!(
+            "{} segments of {SEG_LENGTH} frames ({} intra)",
+            r.segments, r.intra_segments
+        ),
+    };
     say!(
-        "{} -> {}: {} frames at {} fps, {} BAPs, quant {}, {} bytes, {:.1} bits/frame, {:.2} kbps, {} planes ({} intra, {} skipped frames)",
+        "{} -> {}: {} mode, {} frames at {} fps, {} BAPs, quant {}, {} bytes, {:.1} bits/frame, {:.2} kbps, {planes}",
         input.display(),
         output.display(),
+        mode.as_str(),
         m.frames.len(),
         frame_rate,
         baps,
-        quant,
+        if rate.kbps.is_some() {
+            "per intra period".to_owned()
+        } else {
+            quant.to_string()
+        },
         bytes.len(),
         8.0 * bytes.len() as f64 / n,
         8.0 * bytes.len() as f64 * frame_rate / n / 1000.0,
-        report.planes,
-        report.intra_planes,
-        report.skipped_frames
     );
+    let report = match report {
+        Report::Predictive(r) => r,
+        Report::Segment(r) => {
+            if let Some(kbps) = rate.kbps {
+                say!(
+                    "rate control at {kbps} kbps: bap_quant per intra period {}",
+                    quant_use(&r.rate_quants)
+                );
+            }
+            if r.clipped > 0 {
+                eprintln!("fba: note: {} coefficient levels clamped", r.clipped);
+            }
+            return Ok(());
+        }
+    };
     if let Some(kbps) = rate.kbps {
         let used: Vec<String> = report
             .rate_quants
@@ -304,6 +406,17 @@ pub fn encode(
         eprintln!("fba: note: {note}");
     }
     Ok(())
+}
+
+/// `q×n` for every quantiser used.
+fn quant_use(counts: &[u32; 32]) -> String {
+    let used: Vec<String> = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(q, n)| format!("{q}×{n}"))
+        .collect();
+    used.join(", ")
 }
 
 fn report_retarget(input: &Path, r: &fba_formats::retarget::RetargetReport) {
@@ -378,7 +491,13 @@ pub fn convert(input: &Path, output: &Path, bdp: Option<&Path>, bvh: &BvhInput) 
     Ok(())
 }
 
-pub fn eval(input: &Path, quant: u8, as_json: bool, bvh: &BvhInput) -> Result<()> {
+pub fn eval(
+    input: &Path,
+    quant: u8,
+    mode: CodingMode,
+    as_json: bool,
+    bvh: &BvhInput,
+) -> Result<()> {
     let m = read_motion(input, bvh)?;
     if m.frames.is_empty() {
         bail!("{}: no frames to evaluate", input.display());
@@ -388,14 +507,14 @@ pub fn eval(input: &Path, quant: u8, as_json: bool, bvh: &BvhInput) -> Result<()
         frame_rate: m.fps,
         ..Default::default()
     };
-    let (bytes, e) = measure(&m, &cfg).with_context(|| input.display().to_string())?;
+    let (bytes, e) = measure(&m, &cfg, mode).with_context(|| input.display().to_string())?;
     let n = m.frames.len() as f64;
     let bits = 8.0 * bytes.len() as f64;
     let kbps = bits / (n / m.fps) / 1000.0;
     if as_json {
         let v = json!({
             "file": input.display().to_string(),
-            "mode": "predictive",
+            "mode": mode.as_str(),
             "quant": quant,
             "frames": m.frames.len(),
             "fps": m.fps,
@@ -411,10 +530,11 @@ pub fn eval(input: &Path, quant: u8, as_json: bool, bvh: &BvhInput) -> Result<()
         return Ok(());
     }
     say!(
-        "{}: {} frames at {} fps, quant {quant}",
+        "{}: {} frames at {} fps, {} mode, quant {quant}",
         input.display(),
         m.frames.len(),
-        m.fps
+        m.fps,
+        mode.as_str()
     );
     say!(
         "  bytes {}, {:.1} bits/frame, {:.2} kbps",
@@ -438,6 +558,8 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
     let mut dec = Decoder::new(bytes.as_slice());
     let mut intra_quants: Vec<u8> = Vec::new();
     let (mut plane_bits, mut intra_bits) = (0u64, 0u64);
+    // coding_type of the intra planes seen: bit 0 predictive, bit 1 segment mode.
+    let mut coding_types = 0u8;
     while let Some(info) = dec
         .next_frame_info()
         .with_context(|| input.display().to_string())?
@@ -448,6 +570,7 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
                 intra_bits += p.bits;
                 if let Some(i) = dec.core().intra_info() {
                     intra_quants.push(i.bap_quant);
+                    coding_types |= 1 << i.coding_type.min(1);
                 }
             }
         }
@@ -460,6 +583,21 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
     let bits = 8.0 * bytes.len() as f64;
     let kbps = duration.filter(|&d| d > 0.0).map(|d| bits / d / 1000.0);
     let intra = core.intra_info();
+    let mode = match coding_types {
+        2 => "segment",
+        3 => "mixed",
+        _ => "predictive",
+    };
+    // Segment mode waits for whole segments: 16 frames, plus coding time.
+    let latency = match (coding_types & 2 != 0, fps) {
+        (false, _) => "one frame (predictive mode: each plane decodes as it arrives)".to_owned(),
+        (true, Some(f)) => format!(
+            "one segment: {SEG_LENGTH} frames ({:.0} ms at {f:.3} fps) plus coding time",
+            1000.0 * SEG_LENGTH as f64 / f
+        ),
+        (true, None) => format!("one segment: {SEG_LENGTH} frames plus coding time"),
+    };
+    let latency_frames = if coding_types & 2 != 0 { SEG_LENGTH } else { 1 };
     let mut quants = intra_quants.clone();
     quants.sort();
     quants.dedup();
@@ -473,7 +611,9 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
     if as_json {
         let v = json!({
             "file": input.display().to_string(),
-            "mode": "predictive",
+            "mode": mode,
+            "latency_frames": latency_frames,
+            "latency_ms": fps.map(|f| 1000.0 * latency_frames as f64 / f),
             "bytes": bytes.len(),
             "frames": frames,
             "fps": fps,
@@ -491,13 +631,13 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
             "bap_quant": quants,
             "coded_baps": intra.map(|i| i.mask.count()).unwrap_or(0),
             "groups": groups.iter().map(|(n, name, ids)| json!({"group": n, "name": name, "baps": ids})).collect::<Vec<_>>(),
-            "ranges": intra.map(|i| i.ranges.iter().map(|(id, r)| json!({"bap": id.index(), "name": id.info().name, "i_min": r[0], "i_max": r[1], "p_min": r[2], "p_max": r[3]})).collect::<Vec<_>>()),
+            "ranges": intra.filter(|i| i.coding_type == 0).map(|i| i.ranges.iter().map(|(id, r)| json!({"bap": id.index(), "name": id.info().name, "i_min": r[0], "i_max": r[1], "p_min": r[2], "p_max": r[3]})).collect::<Vec<_>>()),
         });
         say!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     say!(
-        "{}: MPEG-4 FBA elementary stream, BAPs, predictive mode",
+        "{}: MPEG-4 FBA elementary stream, BAPs, {mode} mode",
         input.display()
     );
     say!("  bytes            {}", bytes.len());
@@ -532,7 +672,7 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    say!("  latency          one frame (predictive mode)");
+    say!("  latency          {latency}");
     if let Some(i) = intra {
         say!(
             "  coded BAPs       {} (last intra plane), per group:",
@@ -545,6 +685,9 @@ pub fn inspect(input: &Path, as_json: bool) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(" ");
             say!("    {n:>2} {name:<20} {:>2}: {list}", ids.len());
+        }
+        if i.coding_type == 1 {
+            return Ok(());
         }
         say!("  ranges (levels, last intra plane): BAP name i_min..i_max p_min..p_max");
         for (id, r) in &i.ranges {

@@ -14,6 +14,8 @@
 //! | `fba_default` | `fba encode --quant Q` with no other option | decoded |
 //! | `fba_q{Q}` | fba at `bap_quant` Q ∈ [`SWEEP_QUANTS`], for the rate–distortion curve | decoded |
 //! | `fba_kbps{N}` | fba with rate control at N kbit/s ∈ [`TARGET_KBPS`] | decoded |
+//! | `seg_q{Q}` | fba's segment mode (16-frame DCT segments, `--mode segment`) at `bap_quant` Q ∈ [`SEG_SWEEP_QUANTS`] | decoded |
+//! | `seg_kbps{N}` | segment mode with rate control at N kbit/s ∈ [`TARGET_KBPS`] | decoded |
 //! | `entropy_floor` | Σ −log2 p of the quantised closed-loop levels of `plain_mpeg4`, p from the clip's own histogram per BAP and plane kind (intra values, P residuals); no headers, masks or ranges | as `plain_mpeg4` |
 //!
 //! The entropy floor is a floor for a *memoryless per-BAP* coder of those levels, not for every
@@ -41,7 +43,11 @@ use std::path::{Path, PathBuf};
 /// `bap_quant` values of the fba rate–distortion sweep (`fba_q{Q}`).
 pub const SWEEP_QUANTS: [u8; 6] = [1, 2, 4, 8, 16, 31];
 
-/// Rate-control targets in kbit/s (`fba_kbps{N}`).
+/// `bap_quant` values of the segment-mode sweep (`seg_q{Q}`): finer steps at the fine end,
+/// where segment mode's p99 reaches the 0.5 cm of the issue-5 comparison.
+pub const SEG_SWEEP_QUANTS: [u8; 9] = [1, 2, 3, 4, 6, 8, 12, 16, 31];
+
+/// Rate-control targets in kbit/s (`fba_kbps{N}`, `seg_kbps{N}`).
 pub const TARGET_KBPS: [f64; 4] = [2.0, 4.0, 8.0, 16.0];
 
 /// What `fba eval --corpus` is asked to do.
@@ -69,6 +75,8 @@ enum Mode {
     Text,
     /// An fba / MPEG-4 predictive stream.
     Predictive,
+    /// An fba segment-mode stream (`coding_type = 1`).
+    Segment,
     /// An information-theoretic estimate, not a stream.
     Entropy,
 }
@@ -80,6 +88,7 @@ impl Mode {
             Mode::Masked => "masked",
             Mode::Text => "text",
             Mode::Predictive => "predictive",
+            Mode::Segment => "segment",
             Mode::Entropy => "entropy",
         }
     }
@@ -290,6 +299,29 @@ fn fba_row(
     ))
 }
 
+/// Encodes (segment mode), decodes and measures one configuration.
+fn segment_row(
+    meter: &Meter,
+    cfg: &EncoderConfig,
+    method: String,
+    quant: Option<u8>,
+) -> Result<Row> {
+    let seg = crate::commands::segment_config(cfg);
+    let (bytes, _) = fba_codec::segment::encode_segments(&meter.reference, &seg)
+        .with_context(|| format!("{method}: encode"))?;
+    let back = decode(&bytes).with_context(|| format!("{method}: decoding fba's own stream"))?;
+    let err = meter
+        .measure(&back.frames)
+        .with_context(|| method.clone())?;
+    Ok(Row {
+        method,
+        mode: Mode::Segment,
+        quant,
+        bytes: bytes.len() as u64,
+        err,
+    })
+}
+
 /// Compresses `text` with `zstd -19` or `xz -9`, decompresses it and returns (bytes, text).
 fn compress_text(text: &[u8], xz: bool) -> Result<(usize, Vec<u8>)> {
     if xz {
@@ -397,6 +429,23 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
             ..Default::default()
         };
         rows.push(fba_row(meter, &cfg, format!("fba_kbps{kbps}"), None)?.0);
+    }
+    // Segment mode, on the same rate-distortion plot.
+    for q in SEG_SWEEP_QUANTS {
+        let cfg = EncoderConfig {
+            bap_quant: q,
+            frame_rate: fps,
+            ..Default::default()
+        };
+        rows.push(segment_row(meter, &cfg, format!("seg_q{q}"), Some(q))?);
+    }
+    for kbps in TARGET_KBPS {
+        let cfg = EncoderConfig {
+            frame_rate: fps,
+            target_kbps: Some(kbps),
+            ..Default::default()
+        };
+        rows.push(segment_row(meter, &cfg, format!("seg_kbps{kbps}"), None)?);
     }
 
     // 6. The entropy floor of plain_mpeg4's levels.
@@ -536,7 +585,9 @@ fn acl_applies(dir: &Path, clips: &[Clip]) -> bool {
 
 /// Whether a method is a point of the fba curves (`fba_q{Q}`, `fba_kbps{N}`).
 fn is_sweep(method: &str) -> bool {
-    method.starts_with("fba_q") || method.starts_with("fba_kbps")
+    ["fba_q", "fba_kbps", "seg_q", "seg_kbps"]
+        .iter()
+        .any(|p| method.starts_with(p))
 }
 
 /// Log-axis ticks: 1, 2 and 5 times the powers of ten within `[lo, hi]`.
@@ -649,12 +700,26 @@ fn rd_svg(path: &Path, ts: &[Total], axis: Axis, title: &str, acl: bool) -> Resu
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
             v
         };
-        let curves: [(&str, String, RGBColor); 2] = [
-            ("fba_q", "fba, bap_quant 1..31 sweep".to_owned(), BLUE),
+        let curves: [(&str, String, RGBColor); 4] = [
+            (
+                "fba_q",
+                "fba predictive, bap_quant 1..31 sweep".to_owned(),
+                BLUE,
+            ),
             (
                 "fba_kbps",
-                "fba, rate control (target kbit/s)".to_owned(),
+                "fba predictive, rate control (target kbit/s)".to_owned(),
                 RED,
+            ),
+            (
+                "seg_q",
+                "fba segment mode, bap_quant 1..31 sweep".to_owned(),
+                RGBColor(140, 0, 170),
+            ),
+            (
+                "seg_kbps",
+                "fba segment mode, rate control".to_owned(),
+                RGBColor(230, 120, 0),
             ),
         ];
         for (prefix, name, color) in curves {

@@ -3,9 +3,14 @@
 //! Exit status: 0 on success, 1 for bad arguments or bad input (one line naming the file and
 //! the position), 2 for internal errors.
 
+mod animate;
+mod chat;
 mod commands;
 mod corpus;
 mod motion;
+mod net;
+mod track;
+mod viewer_feed;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -68,6 +73,15 @@ enum Command {
         /// stays under CM centimetres (searches the quantiser).
         #[arg(long, value_name = "CM")]
         max_error: Option<f64>,
+        /// Coding mode: predictive (frame by frame) or segment (16-frame DCT segments, one
+        /// segment of latency).
+        #[arg(long, value_enum, default_value_t = commands::CodingMode::Predictive)]
+        mode: commands::CodingMode,
+        /// Low delay (predictive mode): write each frame's plane as the frame comes, choosing
+        /// ranges and, with --kbps, the quantiser from the frames already seen, as a live sender
+        /// must (intra plane every second). Without it the encoder looks ahead one intra period.
+        #[arg(long)]
+        low_delay: bool,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -126,6 +140,9 @@ enum Command {
         /// With --corpus: write rd.svg, rd_max.svg (error against kbit/s) and summary.md here.
         #[arg(long, value_name = "DIR", requires = "corpus")]
         report: Option<PathBuf>,
+        /// Coding mode of a single-file eval (--corpus evaluates both modes).
+        #[arg(long, value_enum, default_value_t = commands::CodingMode::Predictive)]
+        mode: commands::CodingMode,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -148,6 +165,91 @@ enum Command {
         #[command(flatten)]
         bvh: BvhArgs,
     },
+    /// Run a motor skill (walk, pick, breathe, bend) and write the body's BAPs.
+    Animate {
+        /// The skill.
+        #[arg(value_parser = ["walk", "pick", "breathe", "bend"])]
+        skill: String,
+        /// Walking speed, m/s (0 to 2).
+        #[arg(long, default_value_t = 1.25)]
+        speed: f64,
+        /// Turn rate while walking, rad/s (positive turns left).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        turn: f64,
+        /// Walk: start standing, accelerate, and stop in the last seconds.
+        #[arg(long)]
+        start_stop: bool,
+        /// Walk: tired style, 0 to 1.
+        #[arg(long, default_value_t = 0.0)]
+        tired: f64,
+        /// Walk: old style, 0 to 1.
+        #[arg(long, default_value_t = 0.0)]
+        old: f64,
+        /// Pick: the point to reach, x,y,z in metres (X the body's left, Y up, Z forward).
+        #[arg(long, allow_hyphen_values = true)]
+        target: Option<String>,
+        /// Pick: the hand.
+        #[arg(long, default_value = "right", value_parser = ["left", "right"])]
+        hand: String,
+        /// Breathe: breaths per minute.
+        #[arg(long, default_value_t = 14.0)]
+        rate: f64,
+        /// Breathe: depth, 0 to 1.
+        #[arg(long, default_value_t = 0.5)]
+        depth: f64,
+        /// Bend: forward bend, degrees.
+        #[arg(long, default_value_t = 40.0, allow_hyphen_values = true)]
+        forward: f64,
+        /// Bend: sideways bend to the left, degrees.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        sideways: f64,
+        /// Seconds of motion.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Frames per second.
+        #[arg(long, default_value_t = 25.0)]
+        fps: f64,
+        /// Seed of the motion's small variations.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output .fba, .bvh, .bap or .glb file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Talk with the autonomous actor: lines from standard input, replies on standard output,
+    /// its body (gestures, gaze, idle behaviour) written as BAPs.
+    Chat {
+        /// Seed: the same seed and lines replay the same conversation and motion.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// An Eliza script to use instead of the built-in one.
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// Frames per second of the body.
+        #[arg(long, default_value_t = 25.0)]
+        fps: f64,
+        /// Output .fba, .bvh, .bap or .glb file of the body's motion.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Publish the body to this relay (ws://host:port) when the conversation ends.
+        #[arg(long, requires_all = ["room", "token"])]
+        server: Option<String>,
+        /// Relay room.
+        #[arg(long, requires = "server")]
+        room: Option<String>,
+        /// Access token for the room (`fba token`).
+        #[arg(long, requires = "server")]
+        token: Option<String>,
+        /// Participant name in the room.
+        #[arg(long, default_value = "actor")]
+        name: String,
+        /// Publish at most N kbit/s (bandwidth-driven encoding).
+        #[arg(long, value_name = "N", requires = "server")]
+        kbps: Option<f64>,
+    },
+    /// Drive the body from 6-DOF trackers through full-body IK: a JSON-lines file, live VMC
+    /// (OSC over UDP), or readings synthesised from a BVH clip.
+    Track(track::TrackArgs),
     /// Describe an FBA elementary stream: frames, planes, sizes, masks, ranges.
     Inspect {
         /// Input .fba file.
@@ -155,6 +257,101 @@ enum Command {
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Run a relay: rooms of participants sending each other their streams, the browser
+    /// viewer at `/`, counters at `/stats` (docs/PROTOCOL.md).
+    Serve {
+        /// Address to listen on.
+        #[arg(long, default_value = net::DEFAULT_LISTEN)]
+        listen: String,
+        /// File with the secret access tokens are made with [default: a new random one, in a
+        /// file the output names].
+        #[arg(long)]
+        secret: Option<PathBuf>,
+        /// Share rooms with other relay nodes through this NATS server (nats://host:port).
+        #[arg(long)]
+        nats: Option<String>,
+        /// Messages per second a connection may send.
+        #[arg(long)]
+        max_messages_per_second: Option<u32>,
+    },
+    /// Print an access token for a room and a participant name.
+    Token {
+        /// The relay's secret file.
+        #[arg(long)]
+        secret: PathBuf,
+        /// Room.
+        #[arg(long)]
+        room: String,
+        /// Participant name.
+        #[arg(long)]
+        name: String,
+        /// Seconds the token is valid.
+        #[arg(long, default_value_t = net::DEFAULT_TTL)]
+        ttl: u64,
+    },
+    /// Join a room of a relay: publish a motion live at its frame rate, record a participant,
+    /// or both.
+    Client {
+        /// Relay URL (ws://host:port).
+        #[arg(long)]
+        server: String,
+        /// Room.
+        #[arg(long)]
+        room: String,
+        /// Participant name.
+        #[arg(long)]
+        name: String,
+        /// Access token (`fba token`).
+        #[arg(long)]
+        token: String,
+        /// Motion to publish (.bvh, .bap or .fba).
+        #[arg(long)]
+        publish: Option<PathBuf>,
+        /// Publish the motion again and again.
+        #[arg(long)]
+        r#loop: bool,
+        /// Publish at most N kbit/s (bandwidth-driven encoding).
+        #[arg(long, value_name = "N")]
+        kbps: Option<f64>,
+        /// Record a participant's stream into this .fba file (until the connection ends or
+        /// SIGINT/SIGTERM, which complete the file).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Whom to record [default: the first participant heard].
+        #[arg(long)]
+        from: Option<String>,
+    },
+    /// Load a relay with synthetic participants; measure deliveries, latency, drops, memory,
+    /// and the same pattern through nats-server as the baseline.
+    Loadtest {
+        /// Relay URL (ws://host:port).
+        #[arg(long)]
+        server: String,
+        /// The relay's secret file (for the participants' tokens).
+        #[arg(long)]
+        secret: PathBuf,
+        /// Publishers (each also receives everyone else).
+        #[arg(long, default_value_t = 10)]
+        publishers: usize,
+        /// Receive-only participants.
+        #[arg(long, default_value_t = 0)]
+        subscribers: usize,
+        /// Seconds to run.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Frames per second of each publisher.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Saturated fan-out: one publisher sends SIZE-byte messages as fast as it can.
+        #[arg(long)]
+        saturate: bool,
+        /// Message size for --saturate.
+        #[arg(long, default_value_t = 64)]
+        size: usize,
+        /// Run the same pattern through this NATS server too (nats://host:port).
+        #[arg(long)]
+        nats: Option<String>,
     },
 }
 
@@ -234,6 +431,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             fps,
             kbps,
             max_error,
+            mode,
+            low_delay,
             bvh,
         } => commands::encode(
             &input,
@@ -244,7 +443,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             !no_plane_start_codes,
             fps,
             &bvh.input(),
-            commands::RateArgs { kbps, max_error },
+            commands::RateArgs {
+                kbps,
+                max_error,
+                mode,
+                low_delay,
+            },
         ),
         Command::Decode {
             input,
@@ -264,6 +468,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             quant,
             json,
             report,
+            mode,
             bvh,
         } => match (corpus, input) {
             (Some(dir), _) => corpus::eval_corpus(&corpus::CorpusOptions {
@@ -275,7 +480,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }),
             // clap drops `requires` when the input, which conflicts with --corpus, is given.
             (None, Some(_)) if report.is_some() => anyhow::bail!("--report needs --corpus DIR"),
-            (None, Some(input)) => commands::eval(&input, quant, json, &bvh.input()),
+            (None, Some(input)) => commands::eval(&input, quant, mode, json, &bvh.input()),
             (None, None) => anyhow::bail!("fba eval: give an input file or --corpus DIR"),
         },
         Command::Snapshot {
@@ -294,5 +499,131 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             &bvh.input(),
         ),
         Command::Inspect { input, json } => commands::inspect(&input, json),
+        Command::Serve {
+            listen,
+            secret,
+            nats,
+            max_messages_per_second,
+        } => net::serve(
+            net::ServeArgs {
+                listen,
+                secret,
+                nats,
+                max_messages_per_second,
+            },
+            Some(viewer_feed::viewer()),
+        ),
+        Command::Token {
+            secret,
+            room,
+            name,
+            ttl,
+        } => net::token_cmd(&secret, &room, &name, ttl),
+        Command::Client {
+            server,
+            room,
+            name,
+            token,
+            publish,
+            r#loop,
+            kbps,
+            record,
+            from,
+        } => net::client_cmd(net::ClientArgs {
+            server,
+            room,
+            name,
+            token,
+            publish,
+            looped: r#loop,
+            kbps,
+            record,
+            from,
+        }),
+        Command::Loadtest {
+            server,
+            secret,
+            publishers,
+            subscribers,
+            seconds,
+            fps,
+            saturate,
+            size,
+            nats,
+        } => net::loadtest(net::LoadArgs {
+            server,
+            secret,
+            publishers,
+            subscribers,
+            seconds,
+            fps,
+            saturate,
+            size,
+            nats,
+        }),
+        Command::Track(args) => track::run(&args),
+        Command::Animate {
+            skill,
+            speed,
+            turn,
+            start_stop,
+            tired,
+            old,
+            target,
+            hand,
+            rate,
+            depth,
+            forward,
+            sideways,
+            seconds,
+            fps,
+            seed,
+            output,
+        } => animate::animate(
+            &animate::AnimateArgs {
+                skill,
+                speed,
+                turn,
+                start_stop,
+                tired,
+                old,
+                target,
+                hand,
+                rate,
+                depth,
+                forward,
+                sideways,
+                seconds,
+                fps,
+                seed,
+            },
+            &output,
+        ),
+        Command::Chat {
+            seed,
+            script,
+            fps,
+            output,
+            server,
+            room,
+            token,
+            name,
+            kbps,
+        } => chat::chat(
+            seed,
+            script.as_deref(),
+            output.as_deref(),
+            fps,
+            match (server, room, token) {
+                (Some(server), Some(room), Some(token)) => Some(chat::Publish {
+                    server,
+                    room,
+                    name,
+                    token,
+                    kbps,
+                }),
+                _ => None,
+            },
+        ),
     }
 }

@@ -85,7 +85,7 @@ fn encode_decode_inspect_round_trip() {
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["frames"], 30);
-    assert_eq!(v["intra_planes"], 2);
+    assert_eq!(v["intra_planes"], 1); // 30 frames: within the first 4-second period
     assert_eq!(v["coded_baps"], 2);
     assert_eq!(v["bap_quant"][0], 1);
     let out = fba(&["inspect", fba_path.to_str().unwrap()]);
@@ -332,4 +332,45 @@ fn bad_bvh_and_bdp_give_one_line_errors() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn low_delay_encoding_writes_an_intra_plane_every_second() {
+    let bap = tmp("ld.bap");
+    let mask: Vec<&str> = (1..=186)
+        .map(|i| if i == 38 || i == 39 { "1" } else { "0" })
+        .collect();
+    let mut s = String::from("3.1 ld 25 100\n");
+    for t in 0..100 {
+        s += &mask.join(" ");
+        s += &format!("\n{t} {} {}\n", t * 700, -t * 300);
+    }
+    std::fs::write(&bap, s).unwrap();
+    let out_path = tmp("ld.fba");
+    for extra in [&[][..], &["--kbps", "4"][..]] {
+        let mut args = vec![
+            "encode",
+            bap.to_str().unwrap(),
+            "-o",
+            out_path.to_str().unwrap(),
+            "--low-delay",
+        ];
+        args.extend_from_slice(extra);
+        let out = fba(&args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let out = fba(&["inspect", out_path.to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["frames"], 100, "{extra:?}");
+        assert!(v["intra_planes"].as_u64().unwrap() >= 4, "{extra:?}: {v}");
+    }
+    let out = fba(&[
+        "encode",
+        bap.to_str().unwrap(),
+        "-o",
+        out_path.to_str().unwrap(),
+        "--low-delay",
+        "--mode",
+        "segment",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Every method `fba eval --corpus` reports.
-const METHODS: [&str; 17] = [
+const METHODS: [&str; 30] = [
     "raw_f32",
     "paper_masked_f32",
     "plain_mpeg4",
@@ -25,6 +25,19 @@ const METHODS: [&str; 17] = [
     "fba_kbps4",
     "fba_kbps8",
     "fba_kbps16",
+    "seg_q1",
+    "seg_q2",
+    "seg_q3",
+    "seg_q4",
+    "seg_q6",
+    "seg_q8",
+    "seg_q12",
+    "seg_q16",
+    "seg_q31",
+    "seg_kbps2",
+    "seg_kbps4",
+    "seg_kbps8",
+    "seg_kbps16",
     "entropy_floor",
 ];
 
@@ -190,6 +203,8 @@ fn corpus_json_has_every_method_per_clip_and_in_total() {
         assert_eq!(f(floor, "max_error_cm"), f(plain, "max_error_cm"));
         // Coarser quantisers cost fewer bytes.
         assert!(f(of("fba_q1"), "bytes") >= f(of("fba_q31"), "bytes"));
+        assert!(f(of("seg_q1"), "bytes") >= f(of("seg_q31"), "bytes"));
+        assert_eq!(of("seg_q1")["mode"], "segment");
     }
 
     for m in METHODS {

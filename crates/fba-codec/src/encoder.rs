@@ -33,7 +33,9 @@ use fba_core::{BapFrame, BapId, BapMask, GROUPS};
 pub struct EncoderConfig {
     /// Global quantiser, 0..=31 (0 = unquantised; MPEG4_BODY §3.5).
     pub bap_quant: u8,
-    /// Frames from one intra plane to the next; `None`: one second of frames (rounded up).
+    /// Frames from one intra plane to the next; `None`: [`DEFAULT_INTRA_SECONDS`] of frames at a
+    /// fixed quantiser, one second with `target_kbps` (two below 2 kbps) or `low_delay`
+    /// (rounded up).
     pub intra_period: Option<u32>,
     /// Frames per second of the input.
     pub frame_rate: f64,
@@ -74,6 +76,12 @@ pub struct EncoderConfig {
 /// periods, stays within ±10 % of the target: measured on the corpus, 1.0 let a window reach 1.34×
 /// the target, 0.1 keeps the worst at 1.11× (BENCHMARKS.md, *Rate control*).
 pub const RATE_CARRY: f64 = 0.05;
+
+/// Seconds from one intra plane to the next when encoding at a fixed quantiser without low
+/// delay. Measured on the corpus at `bap_quant` 1: 1 s 397 bits/frame, 2 s 366, 4 s 343, 10 s
+/// 324, at the same error (BENCHMARKS.md). Four seconds take most of the gain while a reader
+/// that seeks or resynchronises still finds an intra plane every few seconds.
+pub const DEFAULT_INTRA_SECONDS: f64 = 4.0;
 
 /// Default global quantiser: step 340 (about 0.19°) for most joints.
 pub const DEFAULT_BAP_QUANT: u8 = 2;
@@ -149,7 +157,7 @@ pub struct EncodeReport {
 ///     enc.push_frame(&f).unwrap();
 /// }
 /// let (bytes, report) = enc.finish().unwrap();
-/// assert_eq!(report.intra_planes, 2); // 25 fps: one intra plane per second
+/// assert_eq!(report.intra_planes, 1); // 50 frames: within the first 4-second period
 /// let back = decode(&bytes).unwrap();
 /// assert_eq!(back.frames.len(), 50);
 /// ```
@@ -227,11 +235,16 @@ impl Encoder {
         let period = match cfg.intra_period {
             Some(0) => return Err(EncodeError::Config("intra period 0".into())),
             Some(p) => p as usize,
-            // At low rates an intra plane a second would eat the budget: space them out.
+            // Rate control and live streams work a second at a time (at low rates an intra plane
+            // a second would eat the budget: two). Stored streams space intra planes out: the
+            // adaptive models restart at every intra plane, and relearning them is a large part
+            // of the bits (DEFAULT_INTRA_SECONDS).
             None => {
                 let seconds = match cfg.target_kbps {
                     Some(k) if k < 2.0 => 2.0,
-                    _ => 1.0,
+                    Some(_) => 1.0,
+                    None if cfg.low_delay => 1.0,
+                    None => DEFAULT_INTRA_SECONDS,
                 };
                 (cfg.frame_rate * seconds).ceil().max(1.0) as usize
             }
@@ -902,18 +915,18 @@ fn tolerance(cfg: &EncoderConfig, id: BapId, qstep: i64) -> i64 {
 }
 
 /// The level for a difference `d` at step `qstep` within an error budget `tol` (≥ half a step):
-/// 0 while |d| ≤ tol (a dead zone), else plain rounding (error ≤ half a step). Measured on the
-/// corpus, this rounding after the dead zone beats taking the level nearest 0 within `tol`.
+/// plain rounding at half a step, else rounding to a coarser step of the BAP's own. Measured on
+/// the corpus (BENCHMARKS.md, *Encoder-side decisions*), neither this nor a dead zone beats a
+/// coarser global quantiser at equal p99 error: the body's worst vertices sit at the ends of the
+/// chains, where every joint's error adds up, short lever arms included.
 fn level_within(d: i64, qstep: i64, tol: i64) -> i64 {
     if qstep == 0 || tol <= qstep / 2 {
         return quantise(d, qstep);
     }
-    let a = d.abs();
-    if a <= tol {
-        return 0;
-    }
-    let l = quantise(a, qstep);
-    if d < 0 { -l } else { l }
+    // A coarser step of its own: only multiples of m, the largest whose half step is within
+    // the budget. The adaptive models learn that the other levels do not occur.
+    let m = (2 * tol / qstep).max(1);
+    m * quantise(d, m * qstep)
 }
 
 fn first_value(frames: &[BapFrame], b: BapId) -> i64 {

@@ -1,4 +1,5 @@
-//! Encoder and decoder of the MPEG-4 FBA elementary stream, body animation, predictive mode.
+//! Encoder and decoder of the MPEG-4 FBA elementary stream, body animation: predictive mode and
+//! segment mode.
 //!
 //! A stream (`.fba`) is `fba_object_start_code`, then one *plane* per frame, then the end code
 //! (`spec/MPEG4_BODY.md` §3). An *intra* plane carries `bap_quant`, the mask of coded BAPs (24
@@ -12,6 +13,8 @@
 //!   identical however the input is chunked; every error names the syntax element and the bit.
 //! * [`quant`]: `bap_pred_scale`, steps, the quantiser and the 5-bit ranges.
 //! * [`syntax`]: the fixed-length headers. [`placement`]: fba's root re-basing records (§1b).
+//! * [`segment`]: segment mode (`coding_type = 1`), 16-frame DCT segments with VLC-coded
+//!   coefficients: [`segment::SegmentEncoder`]; the decoders above read both modes.
 //!
 //! ```
 //! use fba_codec::{EncoderConfig, decode, encode};
@@ -41,7 +44,9 @@ mod encoder;
 mod error;
 mod limits;
 pub mod placement;
+pub mod planes;
 pub mod quant;
+pub mod segment;
 pub mod syntax;
 
 pub use decoder::{
@@ -49,7 +54,8 @@ pub use decoder::{
     StreamingDecoder, decode,
 };
 pub use encoder::{
-    DEFAULT_BAP_QUANT, DEFAULT_FRAME_RATE, EncodeReport, Encoder, EncoderConfig, encode,
+    DEFAULT_BAP_QUANT, DEFAULT_FRAME_RATE, DEFAULT_INTRA_SECONDS, EncodeReport, Encoder,
+    EncoderConfig, RATE_CARRY, encode,
 };
 pub use error::{DecodeError, EncodeError};
 pub use limits::Limits;

@@ -66,7 +66,6 @@ struct LastP {
 }
 
 /// The low-delay encoder's state.
-#[derive(Default)]
 pub(super) struct LiveState {
     period: Option<LivePeriod>,
     /// The most recent input frames, at most one intra period.
@@ -76,6 +75,33 @@ pub(super) struct LiveState {
     taken_bits: u64,
     /// Whether a full-length period has been started (the first one is short).
     started: bool,
+    /// Rate control: actual bits over priced bits, smoothed. The history is priced with ranges
+    /// fitted to it; the live ranges carry a margin and the future differs from the past, so
+    /// the prices are corrected by what the last periods really cost.
+    correction: f64,
+    /// The price per frame of the open period's choice, and where the period began (absolute
+    /// bit position).
+    priced_per_frame: f64,
+    period_start: u64,
+    /// Per BAP (by index), how much wider than the history says its P range is made: doubled
+    /// when the motion outgrows it, easing back at every period.
+    boost: Vec<f64>,
+}
+
+impl Default for LiveState {
+    fn default() -> Self {
+        LiveState {
+            period: None,
+            history: VecDeque::new(),
+            last_p: None,
+            taken_bits: 0,
+            started: false,
+            correction: 1.0,
+            priced_per_frame: 0.0,
+            period_start: 0,
+            boost: vec![1.0; fba_core::NUM_BAPS + 1],
+        }
+    }
 }
 
 impl LiveState {
@@ -86,6 +112,9 @@ impl LiveState {
 
 /// The fewest levels a P range of a coded BAP holds, each way.
 const MIN_P_LEVELS: i64 = 1;
+
+/// The most a P range is widened beyond the history's motion after overflows.
+const MAX_BOOST: f64 = 8.0;
 
 impl Encoder {
     fn abs_pos(&self) -> u64 {
@@ -272,7 +301,10 @@ impl Encoder {
                 }
                 // With a rate, skipped frames double a difference: room for one.
                 let rate = self.cfg.target_kbps.is_some();
-                let widen = |v: i64| if rate { 2 * v } else { v + v / 2 } + MIN_P_LEVELS;
+                let boost = &mut self.live.boost[id.index() as usize];
+                let grow = *boost * if rate { 2.0 } else { 1.5 };
+                *boost = (*boost * 0.8).max(1.0);
+                let widen = |v: i64| (v as f64 * grow).ceil() as i64 + MIN_P_LEVELS;
                 let hi = widen(hi).min(lmax);
                 let lo = -widen(-lo).min(lmax);
                 let v = |need: i64| sc.range_v_for(need, q).expect("need ≤ max_level") as u8;
@@ -346,14 +378,18 @@ impl Encoder {
             let mut l = level_within(x - t.rec, t.qstep, t.tol);
             if l < t.lo || l > t.hi {
                 let far = l > 4 * t.hi.max(1) || l < 4 * t.lo.min(-1);
-                if self.cfg.target_kbps.is_some() && !far {
-                    // Within a rate an intra plane costs more than catching up: take the range's
-                    // bound now and let the closed loop bring the rest over the next frames.
-                    // Far beyond the range (or without a rate), a new intra plane estimates the
-                    // ranges again.
+                let skipped = self.pending_skip > 0 || p.k > 1;
+                if self.cfg.target_kbps.is_some() && skipped && !far {
+                    // Frames skipped for the rate grew the difference: an intra plane would cost
+                    // more than catching up, so take the range's bound now and let the closed
+                    // loop bring the rest over the next frames. Otherwise (the motion outgrew
+                    // the ranges estimated from the history) a new intra plane estimates them
+                    // again.
                     l = l.clamp(t.lo, t.hi);
                     self.report.catch_up += 1;
                 } else {
+                    let b = &mut self.live.boost[t.id.index() as usize];
+                    *b = (*b * 2.0).min(MAX_BOOST);
                     self.report.overflow_intra += 1;
                     self.live.period = None;
                     return self.live_intra(f);
@@ -364,10 +400,10 @@ impl Encoder {
         let still = levels.iter().all(|&l| l == 0);
         let rate = self.cfg.target_kbps.is_some();
         let share = self.per_frame_share().unwrap_or(0.0);
-        // Overspent by a quarter of a period: skip every other frame; by half: every frame.
+        // Overspent by half a period: skip every other frame; by three quarters: every frame.
         let cap = share * self.period as f64;
         let overspent = rate
-            && (self.bucket < -0.5 * cap || (self.bucket < -0.25 * cap && self.pending_skip == 0));
+            && (self.bucket < -0.75 * cap || (self.bucket < -0.5 * cap && self.pending_skip == 0));
         let skip = !force
             && (subsampled
                 || (still && (self.cfg.skip_unchanged || rate))
@@ -464,6 +500,16 @@ impl Encoder {
     ) -> Result<(u8, usize, BapMask, BapMask), EncodeError> {
         let share = kbps * 1000.0 * len as f64 / self.cfg.frame_rate;
         let budget = (share + self.bucket.clamp(-share, share)).max(0.0);
+        if let Some(p) = &self.live.period
+            && self.live.priced_per_frame > 0.0
+            && p.frames > 0
+        {
+            let actual = (self.abs_pos() - self.live.period_start) as f64 / p.frames as f64;
+            let ratio = (actual / self.live.priced_per_frame).clamp(0.5, 4.0);
+            self.live.correction = (0.5 * self.live.correction + 0.5 * ratio).clamp(0.5, 4.0);
+        }
+        self.live.period_start = self.abs_pos();
+        let correction = self.live.correction;
         let history: Vec<BapFrame> = self.live.history.iter().cloned().collect();
         let strays: Vec<(BapId, i64)> = f
             .mask()
@@ -517,9 +563,12 @@ impl Encoder {
             };
             let intra = bits(&frames[..1])?;
             let all = bits(&frames)?;
-            Ok(intra + (all - intra).max(0.0) * p_scale)
+            Ok(correction * (intra + (all - intra).max(0.0) * p_scale))
         };
         let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
-        rate_choice(&self.cfg, start, budget, &strays, &mut price)
+        let choice = rate_choice(&self.cfg, start, budget, &strays, &mut price)?;
+        self.live.priced_per_frame =
+            price(choice.0, choice.1, &choice.2)? / correction / len as f64;
+        Ok(choice)
     }
 }
