@@ -11,6 +11,7 @@ mod motion;
 mod net;
 mod track;
 mod viewer_feed;
+mod world;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -27,17 +28,36 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Encode a built-in full-body motion at several quantisers and print size and error.
+    /// The demo world: three live avatars (walking, chatting, tracked) in a relay room, with
+    /// the viewer's URL and a table of kbps and error per avatar (--codec: the codec table).
+    ///
+    /// Starts a relay in the process on 127.0.0.1 (--port, or a free port when it is taken)
+    /// and puts three avatars into room `demo`: one walking a circle (motor skills), one
+    /// chatting actor replaying a built-in conversation, one driven through the IK by synthetic
+    /// trackers, each coded live by the bandwidth-driven encoder. Prints the browser viewer's
+    /// URL and, every second, the kbit/s a subscriber receives and the p99 vertex error (cm) of
+    /// the decoded stream against each avatar's source frames. Ctrl-C (or --seconds) ends it
+    /// with a summary. Nothing to download; all traffic stays on 127.0.0.1.
+    ///
+    /// With --codec: a built-in motion encoded at several quantisers, size and error per
+    /// quantiser.
     Demo {
-        /// Seconds of motion.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Frames per second.
+        /// Print the codec table (several quantisers, size and error) instead of the world.
+        #[arg(long)]
+        codec: bool,
+        /// Seconds to run [default: until Ctrl-C; with --codec, 10 s of motion].
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Frames per second (the world: 5 to 60).
         #[arg(long, default_value_t = 25.0)]
         fps: f64,
-        /// Animate only the 66-BAP subset (a 22-joint mocap skeleton) instead of all 186.
-        #[arg(long)]
+        /// With --codec: animate only the 66-BAP subset (a 22-joint mocap skeleton) instead of
+        /// all 186.
+        #[arg(long, requires = "codec")]
         subset: bool,
+        /// The relay's port; a free one when it is taken.
+        #[arg(long, default_value_t = world::DEFAULT_PORT, conflicts_with = "codec")]
+        port: u16,
     },
     /// Encode motion (.bap text or .bvh motion capture) into an FBA elementary stream (.fba).
     ///
@@ -411,16 +431,23 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     let command = cli.command.unwrap_or(Command::Demo {
-        seconds: 10.0,
+        codec: false,
+        seconds: None,
         fps: 25.0,
         subset: false,
+        port: world::DEFAULT_PORT,
     });
     match command {
         Command::Demo {
+            codec: true,
             seconds,
             fps,
             subset,
-        } => commands::demo(seconds, fps, subset),
+            ..
+        } => commands::demo(seconds.unwrap_or(10.0), fps, subset),
+        Command::Demo {
+            seconds, fps, port, ..
+        } => world::demo_world(world::WorldArgs { seconds, fps, port }),
         Command::Encode {
             input,
             output,

@@ -28,7 +28,7 @@ const SECRET_BYTES: usize = 32;
 /// Messages a client may have in flight to the server before it flushes.
 const CLIENT_BATCH: usize = 64;
 
-fn runtime() -> Result<tokio::runtime::Runtime> {
+pub(crate) fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -52,7 +52,7 @@ pub fn read_secret(path: &Path) -> Result<Vec<u8>> {
     Ok(s)
 }
 
-fn random_secret() -> Result<String> {
+pub(crate) fn random_secret() -> Result<String> {
     let mut b = [0u8; SECRET_BYTES];
     let mut f = std::fs::File::open("/dev/urandom").context("cannot open /dev/urandom")?;
     std::io::Read::read_exact(&mut f, &mut b).context("cannot read /dev/urandom")?;
@@ -60,7 +60,7 @@ fn random_secret() -> Result<String> {
 }
 
 /// Resolves on SIGINT or SIGTERM.
-async fn interrupted() {
+pub(crate) async fn interrupted() {
     #[cfg(unix)]
     {
         use tokio::signal::unix::{SignalKind, signal};
@@ -182,7 +182,7 @@ fn now_us() -> u64 {
         .unwrap_or(0)
 }
 
-fn plane_msg(seq: u32, p: &PlaneBits) -> ClientMsg {
+pub(crate) fn plane_msg(seq: u32, p: &PlaneBits) -> ClientMsg {
     ClientMsg::Plane(Plane {
         seq,
         timestamp_us: now_us(),

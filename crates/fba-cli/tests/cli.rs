@@ -21,8 +21,8 @@ fn text(b: &[u8]) -> String {
 }
 
 #[test]
-fn demo_prints_a_table_without_arguments() {
-    let out = fba(&["demo", "--seconds", "2"]);
+fn demo_codec_prints_a_table() {
+    let out = fba(&["demo", "--codec", "--seconds", "2"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let s = text(&out.stdout);
     assert!(
@@ -42,6 +42,36 @@ fn demo_prints_a_table_without_arguments() {
         .collect();
     assert_eq!(rows.len(), 9, "{s}");
     assert!(rows.first().unwrap()[1] > rows.last().unwrap()[1]);
+}
+
+/// `fba demo --seconds 3`: the demo world (an in-process relay on 127.0.0.1, three avatars)
+/// ends by itself with a summary listing each avatar with a rate above 0 and a finite error.
+#[test]
+fn demo_world_runs_and_summarises() {
+    let t0 = std::time::Instant::now();
+    let out = fba(&["demo", "--seconds", "3"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(t0.elapsed().as_secs() < 40, "took {:?}", t0.elapsed());
+    let s = text(&out.stdout);
+    assert!(s.contains("/?room=demo&token="), "{s}");
+    let summary = s
+        .split("summary after")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{s}"));
+    for name in ["walker", "actor", "tracked"] {
+        let row: Vec<&str> = summary
+            .lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("no {name} row: {s}"))
+            .split_whitespace()
+            .collect();
+        // ... frames target kbps p99_cm max_deg
+        let n = row.len();
+        let kbps: f64 = row[n - 3].parse().unwrap();
+        let p99: f64 = row[n - 2].parse().unwrap();
+        assert!(kbps > 0.0, "{name}: {s}");
+        assert!(p99.is_finite() && p99 >= 0.0, "{name}: {s}");
+    }
 }
 
 #[test]
