@@ -629,15 +629,23 @@ impl Encoder {
             coding_type: 0,
             ranges: [Some(i_max), Some(i_min), Some(p_max), Some(p_min)],
         };
-        // Placement record, then the plane start code (DECISIONS §1b, §6).
-        if let Some(p) = placement {
+        // Placement record, then the plane start code (DECISIONS §1b, §6). A live stream (low
+        // delay, with start codes) repeats an offset in force before every intra plane, so that
+        // each is a join point: a receiver that starts there (a relay's late joiner) gets the
+        // root offset too. Stored streams write a record only where the offset changes (as the
+        // conformance vectors do).
+        let repeat = (self.cfg.low_delay
+            && self.cfg.plane_start_codes
+            && self.placement != Placement::default())
+        .then_some(self.placement);
+        if let Some(p) = placement.or(repeat) {
             self.w.next_start_code();
             self.w.write_start_code_aligned(start_code::USER_DATA);
             self.w.write_bytes_aligned(&p.to_payload());
             self.w
                 .write_start_code_aligned(start_code::FBA_OBJECT_PLANE);
+            self.report.placements += placement.is_some() as u64;
             self.placement = p;
-            self.report.placements += 1;
         } else if self.cfg.plane_start_codes {
             self.w.next_start_code();
             self.w

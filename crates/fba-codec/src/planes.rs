@@ -310,6 +310,44 @@ mod tests {
         }
     }
 
+    /// A root far from the origin needs a placement offset (DECISIONS §1b); a live stream
+    /// started at any later intra plane (a relay's late joiner) must decode the same root values.
+    #[test]
+    fn a_late_start_gets_the_placement_offset_too() {
+        let far: Vec<BapFrame> = (0..100)
+            .map(|i| {
+                let mut f = BapFrame::new(i);
+                f.set(BapId::new(38).unwrap(), (i as i32 % 40) * 900 - 9000);
+                f.set(BapId::new(183).unwrap(), 9_000 + (i as i32) * 30); // 9 m and walking
+                f
+            })
+            .collect();
+        let cfg = EncoderConfig {
+            intra_period: Some(25),
+            low_delay: true,
+            ..Default::default()
+        };
+        let (bytes, report) = encode(&far, &cfg).unwrap();
+        assert_eq!(report.placements, 1);
+        let all = decode(&bytes).unwrap().frames;
+        let planes = PlaneSplitter::new().push(&bytes).unwrap();
+        let intras: Vec<usize> = (0..planes.len()).filter(|&k| planes[k].is_intra).collect();
+        assert!(intras.len() >= 3);
+        for &k in &intras[1..] {
+            let mut asm = StreamAssembler::new();
+            planes[k..].iter().for_each(|p| asm.push(p));
+            let tail = decode(&asm.finish()).unwrap().frames;
+            let from = planes[k].frame as usize;
+            for (a, b) in tail.iter().zip(&all[from..]) {
+                assert_eq!(
+                    a.iter().collect::<Vec<_>>(),
+                    b.iter().collect::<Vec<_>>(),
+                    "joined at plane {k}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn a_stream_from_a_later_intra_plane_decodes() {
         let cfg = EncoderConfig {
