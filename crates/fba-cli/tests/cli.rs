@@ -404,3 +404,74 @@ fn low_delay_encoding_writes_an_intra_plane_every_second() {
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
 }
+
+/// `fba animate`: each skill writes a stream that decodes to its frame count at its rate.
+#[test]
+fn animate_writes_every_skill() {
+    for (skill, extra) in [
+        ("walk", &["--speed", "1.25"][..]),
+        (
+            "pick",
+            &["--target", "-0.15,0.25,0.45", "--hand", "right"][..],
+        ),
+        ("breathe", &[][..]),
+        ("bend", &[][..]),
+    ] {
+        let out_path = tmp(&format!("anim-{skill}.fba"));
+        let mut args = vec![
+            "animate",
+            skill,
+            "--seconds",
+            "2",
+            "--fps",
+            "25",
+            "-o",
+            out_path.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = fba(&args);
+        assert!(out.status.success(), "{skill}: {}", text(&out.stderr));
+        let back = fba_codec::decode(&std::fs::read(&out_path).unwrap()).unwrap();
+        assert_eq!(back.frames.len(), 50, "{skill}");
+        assert!(
+            back.frames.iter().any(|f| f != &back.frames[0]),
+            "{skill}: the body does not move"
+        );
+    }
+}
+
+/// `fba chat` reads piped lines, answers each, and writes the body's motion; the same seed and
+/// lines give the same replies.
+#[test]
+fn chat_answers_piped_lines_and_replays_with_a_seed() {
+    use std::io::Write;
+    let run = |out: &std::path::Path| -> String {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fba"))
+            .args(["chat", "--seed", "7", "-o", out.to_str().unwrap()])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(b"Hello\nI remember my mother\nbye\n")
+            .unwrap();
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        text(&o.stdout)
+    };
+    let a = tmp("chat-a.fba");
+    let b = tmp("chat-b.fba");
+    let first = run(&a);
+    assert!(
+        first.lines().filter(|l| !l.trim().is_empty()).count() >= 3,
+        "{first}"
+    );
+    assert_eq!(first, run(&b), "same seed, same lines, same replies");
+    let (fa, fb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert_eq!(fa, fb, "same motion");
+    assert!(!fba_codec::decode(&fa).unwrap().frames.is_empty());
+}
