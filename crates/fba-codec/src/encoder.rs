@@ -277,18 +277,12 @@ impl Encoder {
     /// Takes one frame. A BAP absent from it keeps its value from the frames before
     /// (DECISIONS §4); frames are taken as consecutive, whatever their numbers.
     pub fn push_frame(&mut self, frame: &BapFrame) -> Result<(), EncodeError> {
-        let mut f = frame.clone();
-        if let Some(mask) = &self.cfg.mask {
-            for id in frame.mask().iter() {
-                if !mask.contains(id) {
-                    f.clear(id);
-                }
-            }
-        }
-        if let Some(p) = &self.prev {
-            f.hold_from(p);
-        }
-        f.number = self.report.frames as u32;
+        let f = input_frame(
+            frame,
+            self.cfg.mask.as_ref(),
+            self.prev.as_ref(),
+            self.report.frames,
+        );
         self.report.frames += 1;
         if self.cfg.low_delay {
             self.prev = Some(f.clone());
@@ -686,20 +680,9 @@ impl Encoder {
         let carry = RATE_CARRY * share;
         let budget = (share + self.bucket.clamp(-carry, carry)).max(0.0);
         let saved = (self.cfg.bap_quant, self.cfg.skip_unchanged);
-        // How far each BAP strays, over the period, from what the decoder holds: a BAP that
-        // stays within its budget of it is left out (it costs nothing and loses nothing).
-        let strays: Vec<(BapId, i64)> = frames[0]
-            .mask()
-            .iter()
-            .map(|id| {
-                let held = self.decoded[id.index() as usize];
-                let d = frames.iter().map(|f| match held {
-                    Some(h) => (f.value_or_default(id) as i64 - h).abs(),
-                    None => i64::MAX / 4,
-                });
-                (id, d.max().unwrap_or(0))
-            })
-            .collect();
+        // A BAP that stays within its budget of what the decoder holds is left out (it costs
+        // nothing and loses nothing).
+        let strays = self.strays(frames[0].mask(), frames);
         let cfg = self.cfg.clone();
         let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
         let mut price = |q: u8, k: usize, m: &BapMask| {
@@ -726,6 +709,21 @@ impl Encoder {
         self.report.rate_quants[q as usize] += 1;
         self.bucket += share - (self.w.bit_pos() - start) as f64;
         Ok(())
+    }
+
+    /// How far each BAP of `mask` strays over `frames` from what the decoder holds (never sent:
+    /// as far as can be).
+    fn strays(&self, mask: &BapMask, frames: &[BapFrame]) -> Vec<(BapId, i64)> {
+        mask.iter()
+            .map(|id| {
+                let held = self.decoded[id.index() as usize];
+                let d = frames.iter().map(|f| match held {
+                    Some(h) => (f.value_or_default(id) as i64 - h).abs(),
+                    None => i64::MAX / 4,
+                });
+                (id, d.max().unwrap_or(0))
+            })
+            .collect()
     }
 
     /// Bits a period would take with these choices: encodes it, measures, rolls back.
@@ -902,6 +900,30 @@ fn subsample(frames: &[BapFrame], k: usize, is_last: bool) -> Vec<BapFrame> {
         }
     }
     out
+}
+
+/// An input frame as both encoders take it: only the BAPs of `mask` (when one is set), BAPs
+/// absent from it held from `prev` (DECISIONS §4), numbered `number` (frames are taken as
+/// consecutive, whatever their numbers).
+pub(crate) fn input_frame(
+    frame: &BapFrame,
+    mask: Option<&BapMask>,
+    prev: Option<&BapFrame>,
+    number: u64,
+) -> BapFrame {
+    let mut f = frame.clone();
+    if let Some(mask) = mask {
+        for id in frame.mask().iter() {
+            if !mask.contains(id) {
+                f.clear(id);
+            }
+        }
+    }
+    if let Some(p) = prev {
+        f.hold_from(p);
+    }
+    f.number = number as u32;
+    f
 }
 
 /// The error budget of `id` in BAP units at step `qstep` ([`EncoderConfig::tolerance_cm`]).

@@ -511,18 +511,7 @@ impl Encoder {
         self.live.period_start = self.abs_pos();
         let correction = self.live.correction;
         let history: Vec<BapFrame> = self.live.history.iter().cloned().collect();
-        let strays: Vec<(BapId, i64)> = f
-            .mask()
-            .iter()
-            .map(|id| {
-                let held = self.decoded[id.index() as usize];
-                let d = history.iter().map(|g| match held {
-                    Some(h) => (g.value_or_default(id) as i64 - h).abs(),
-                    None => i64::MAX / 4,
-                });
-                (id, d.max().unwrap_or(0))
-            })
-            .collect();
+        let strays = self.strays(f.mask(), &history);
         let mut scratch_cfg = self.cfg.clone();
         scratch_cfg.low_delay = false;
         scratch_cfg.target_kbps = None;

@@ -197,18 +197,12 @@ impl SegmentEncoder {
     /// Takes one frame; codes a segment when this frame fills it. A BAP absent from the frame
     /// keeps its value from the frames before (DECISIONS §4).
     pub fn push_frame(&mut self, frame: &BapFrame) -> Result<EncodeStatus, EncodeError> {
-        let mut f = frame.clone();
-        if let Some(mask) = &self.cfg.mask {
-            for id in frame.mask().iter() {
-                if !mask.contains(id) {
-                    f.clear(id);
-                }
-            }
-        }
-        if let Some(p) = &self.prev {
-            f.hold_from(p);
-        }
-        f.number = self.report.frames as u32;
+        let f = crate::encoder::input_frame(
+            frame,
+            self.cfg.mask.as_ref(),
+            self.prev.as_ref(),
+            self.report.frames,
+        );
         self.report.frames += 1;
         self.prev = Some(f.clone());
         self.buf.push(f);
