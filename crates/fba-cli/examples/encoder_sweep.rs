@@ -7,6 +7,11 @@
 //! cargo run --release -p fba-cli --example encoder_sweep [-- --corpus DIR]
 //! ```
 //!
+//! Options: `--quick` (quantisers 1–3, no rate table), `--rate` (the rate table only). Settings
+//! from the environment: `SWEEP_TOL=a,b,..` the budgets in cm (an empty item: none),
+//! `SWEEP_PERIOD_S=S` intra spacing in seconds (default: the encoder's), `SWEEP_KBPS=a,b,..` the
+//! rate targets, `SWEEP_CLIPS=N` the first N clips only, `SWEEP_DEBUG=1` a line per clip.
+//!
 //! Default corpus: `../shared/data/bvh/bandai_namco` (relative to the repository root). Without
 //! it the example says so and stops. Figures are printed as Markdown tables for BENCHMARKS.md.
 

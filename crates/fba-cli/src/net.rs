@@ -626,6 +626,22 @@ async fn join_load(a: &LoadArgs, secret: &[u8], name: &str) -> Result<(Sender, R
 }
 
 /// Counts planes until `stop`; records latencies after `warm`.
+/// When publisher `i` of `n` sends its `k`-th frame at `fps`, from `start` until `stop`: the
+/// publishers spread over the frame interval, as independent clients would be. The relay run and
+/// the nats-server baseline use the same schedule, so they carry the same message pattern.
+fn schedule(
+    i: usize,
+    n: usize,
+    fps: f64,
+    start: Instant,
+    stop: Instant,
+) -> impl Iterator<Item = (u64, Instant)> {
+    let offset = Duration::from_secs_f64(i as f64 / n as f64 / fps);
+    (0u64..)
+        .map(move |k| (k, start + offset + Duration::from_secs_f64(k as f64 / fps)))
+        .take_while(move |&(_, at)| at < stop)
+}
+
 async fn count(mut rx: Receiver, stop: Instant, warm: Instant, latency: bool) -> Tally {
     let mut t = Tally::default();
     loop {
@@ -689,20 +705,12 @@ async fn relay_room(a: &LoadArgs, secret: &[u8]) -> Result<Tally> {
         .map(|(i, mut tx)| {
             let planes = planes.clone();
             tokio::spawn(async move {
-                // Publishers spread over the frame interval, as independent clients would be.
-                let offset = Duration::from_secs_f64(i as f64 / n as f64 / fps);
-                let mut k = 0u64;
-                loop {
-                    let at = start + offset + Duration::from_secs_f64(k as f64 / fps);
-                    if at >= stop {
-                        break;
-                    }
+                for (k, at) in schedule(i, n, fps, start, stop) {
                     tokio::time::sleep_until(at.into()).await;
                     let msg = stamp(&planes[k as usize % planes.len()], k as u32);
                     if tx.send_raw(msg).await.is_err() {
                         break;
                     }
-                    k += 1;
                 }
                 tx
             })
@@ -837,20 +845,13 @@ async fn nats_room(a: &LoadArgs, url: &str) -> Result<Tally> {
         .map(|(i, c)| {
             let planes = planes.clone();
             tokio::spawn(async move {
-                let offset = Duration::from_secs_f64(i as f64 / n as f64 / fps);
-                let mut k = 0u64;
-                loop {
-                    let at = start + offset + Duration::from_secs_f64(k as f64 / fps);
-                    if at >= stop {
-                        break;
-                    }
+                for (k, at) in schedule(i, n, fps, start, stop) {
                     tokio::time::sleep_until(at.into()).await;
                     let msg = stamp(&planes[k as usize % planes.len()], k as u32);
                     if c.publish(subject, msg).await.is_err() {
                         break;
                     }
                     let _ = c.flush().await;
-                    k += 1;
                 }
             })
         })
