@@ -10,7 +10,9 @@
 //! Options: `--quick` (quantisers 1–3, no rate table), `--rate` (the rate table only). Settings
 //! from the environment: `SWEEP_TOL=a,b,..` the budgets in cm (an empty item: none),
 //! `SWEEP_PERIOD_S=S` intra spacing in seconds (default: the encoder's), `SWEEP_KBPS=a,b,..` the
-//! rate targets, `SWEEP_CLIPS=N` the first N clips only, `SWEEP_DEBUG=1` a line per clip.
+//! rate targets, `SWEEP_MODES=live|offline` one look-ahead only, `SWEEP_CLIPS=N` the first N
+//! clips only, `SWEEP_ONLY=S` the clips whose name contains S, `SWEEP_DEBUG=1` a line per clip,
+//! `SWEEP_FRAMES=1` each frame's largest error. `SWEEP_PERIOD_S` applies to the rate table too.
 //!
 //! Default corpus: `../shared/data/bvh/bandai_namco` (relative to the repository root). Without
 //! it the example says so and stops. Figures are printed as Markdown tables for BENCHMARKS.md.
@@ -36,6 +38,9 @@ struct Clip {
 fn clips(dir: &Path) -> Vec<Clip> {
     let mut files: Vec<PathBuf> = walk(dir);
     files.sort();
+    if let Ok(sub) = std::env::var("SWEEP_ONLY") {
+        files.retain(|p| p.to_string_lossy().contains(&sub));
+    }
     files
         .iter()
         .filter_map(|p| {
@@ -103,19 +108,27 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
         out.extend(rest);
         let back = decode(&out).expect("decode");
         let mut acc = ErrorAccumulator::new(c.joints.clone());
-        for (r, d) in c.frames.iter().zip(&back.frames) {
+        for (i, (r, d)) in c.frames.iter().zip(&back.frames).enumerate() {
             acc.add(&c.body, r, d);
+            if std::env::var_os("SWEEP_FRAMES").is_some() {
+                let mut one = ErrorAccumulator::new(c.joints.clone());
+                one.add(&c.body, r, d);
+                eprintln!("frame {i} max {:.2} cm", one.stats().max_cm);
+            }
         }
         let e = acc.stats();
         if debug {
             eprintln!(
-                "p99 {:.3} max {:.3}: intra {} skipped {} catch_up {} overflow {} quants {:?}",
+                "p99 {:.3} max {:.3}: intra {} skipped {} catch_up {} overflow {} postponed {} window_skips {} holds {} quants {:?}",
                 e.p99_cm,
                 e.max_cm,
                 rep.intra_planes,
                 rep.skipped_frames,
                 rep.catch_up,
                 rep.overflow_intra,
+                rep.postponed_intra,
+                rep.window_skips,
+                rep.window_holds,
                 rep.rate_quants
                     .iter()
                     .enumerate()
@@ -139,7 +152,11 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
                     s -= sizes[i - w];
                     hi = hi.max(s);
                 }
-                worst = worst.max(8.0 * hi as f64 / 2.0 / 1000.0 / k);
+                let r = 8.0 * hi as f64 / 2.0 / 1000.0 / k;
+                if debug {
+                    eprintln!("  worst 2-s window {r:.2} x target");
+                }
+                worst = worst.max(r);
             }
         }
     }
@@ -221,12 +238,21 @@ fn main() {
             .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
             .unwrap_or_else(|| vec![1.0, 2.0, 4.0, 8.0, 16.0])
     } {
-        for low_delay in [false, true] {
+        let modes: &[bool] = match std::env::var("SWEEP_MODES").as_deref() {
+            Ok("live") => &[true],
+            Ok("offline") => &[false],
+            _ => &[false, true],
+        };
+        for &low_delay in modes {
             let o = run(&clips, &|c| EncoderConfig {
                 frame_rate: c.fps,
                 weights: Some(c.weights.clone()),
                 target_kbps: Some(k),
                 low_delay,
+                intra_period: std::env::var("SWEEP_PERIOD_S")
+                    .ok()
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .map(|s| (s * c.fps).round() as u32),
                 ..Default::default()
             });
             println!(

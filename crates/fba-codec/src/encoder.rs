@@ -77,6 +77,13 @@ pub struct EncoderConfig {
 /// the target, 0.1 keeps the worst at 1.11× (BENCHMARKS.md, *Rate control*).
 pub const RATE_CARRY: f64 = 0.05;
 
+/// Seconds from one intra plane to the next under rate control (offline and live). Measured on
+/// the corpus (BENCHMARKS.md, *Rate control*): against one second, two take p99 from 0.69 to
+/// 0.55 cm at 8 kbit/s and from 23.8 to 14.3 cm at 2 kbit/s offline, every 2-s window within
+/// +5 %; four seconds let a window reach 2.1× the target (a period's quantiser outlives the
+/// window it is planned for).
+pub const RATE_PERIOD_SECONDS: f64 = 2.0;
+
 /// Seconds from one intra plane to the next when encoding at a fixed quantiser without low
 /// delay. Measured on the corpus at `bap_quant` 1: 1 s 397 bits/frame, 2 s 366, 4 s 343, 10 s
 /// 324, at the same error (BENCHMARKS.md). Four seconds take most of the gain while a reader
@@ -130,6 +137,13 @@ pub struct EncodeReport {
     /// Low delay with a rate: P levels held to their range, the rest caught up by later frames
     /// (an intra plane would cost more).
     pub catch_up: u64,
+    /// Low delay with a rate: intra planes put off because the rate window had no room for them.
+    pub postponed_intra: u64,
+    /// Low delay with a rate: frames repeated because their plane would have taken a rate
+    /// window over its cap (`WINDOW_CAP`).
+    pub window_skips: u64,
+    /// Low delay with a rate: BAPs held (level 0) in a P plane so that it fits its rate window.
+    pub window_holds: u64,
     /// Short P planes recoded as intra planes so that literal readers do not take them for
     /// stuffing (DECISIONS §9).
     pub stuffing_guard_intra: u64,
@@ -235,14 +249,13 @@ impl Encoder {
         let period = match cfg.intra_period {
             Some(0) => return Err(EncodeError::Config("intra period 0".into())),
             Some(p) => p as usize,
-            // Rate control and live streams work a second at a time (at low rates an intra plane
-            // a second would eat the budget: two). Stored streams space intra planes out: the
-            // adaptive models restart at every intra plane, and relearning them is a large part
-            // of the bits (DEFAULT_INTRA_SECONDS).
+            // Rate control works RATE_PERIOD_SECONDS at a time, live streams without a rate a
+            // second at a time (a joiner waits at most that long). Stored streams space intra
+            // planes out: the adaptive models restart at every intra plane, and relearning them
+            // is a large part of the bits (DEFAULT_INTRA_SECONDS).
             None => {
                 let seconds = match cfg.target_kbps {
-                    Some(k) if k < 2.0 => 2.0,
-                    Some(_) => 1.0,
+                    Some(_) => RATE_PERIOD_SECONDS,
                     None if cfg.low_delay => 1.0,
                     None => DEFAULT_INTRA_SECONDS,
                 };

@@ -105,3 +105,56 @@ fn low_delay_rate_stays_near_the_target() {
         );
     }
 }
+
+/// With a rate and no look-ahead, no 2-second window of output (bytes counted when
+/// `take_bytes` hands them out, frame by frame) goes over the target by more than 10 %, on
+/// generated motion with known content: a still body, one arm waving, the whole body moving.
+#[test]
+fn low_delay_windows_stay_within_the_target() {
+    let fps = 25.0;
+    let still = vec![demo_motion(DemoBody::Full, 1, fps)[0].clone(); 400];
+    let mut arm = demo_motion(DemoBody::Full, 400, fps);
+    // Only the right arm moves: every other BAP keeps its first value.
+    let first = arm[0].clone();
+    for f in arm.iter_mut() {
+        let ids: Vec<_> = f.iter().map(|(id, _)| id).collect();
+        for id in ids {
+            if !id.info().name.starts_with("r_") || id.info().name.contains("hip") {
+                f.set(id, first.value_or_default(id));
+            }
+        }
+    }
+    let full = demo_motion(DemoBody::Full, 400, fps);
+    for (name, frames) in [("still", &still), ("arm", &arm), ("full", &full)] {
+        for target in [2.0, 4.0, 8.0, 16.0, 32.0] {
+            let mut enc = Encoder::new(EncoderConfig {
+                frame_rate: fps,
+                low_delay: true,
+                target_kbps: Some(target),
+                ..Default::default()
+            })
+            .unwrap();
+            let mut sizes = Vec::new();
+            let mut out = Vec::new();
+            for f in frames.iter() {
+                enc.push_frame(f).unwrap();
+                let b = enc.take_bytes();
+                sizes.push(b.len());
+                out.extend(b);
+            }
+            out.extend(enc.finish().unwrap().0);
+            assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
+            let w = (2.0 * fps) as usize;
+            let worst = sizes
+                .windows(w)
+                .map(|s| s.iter().sum::<usize>())
+                .max()
+                .unwrap();
+            let ratio = 8.0 * worst as f64 / 2.0 / 1000.0 / target;
+            assert!(
+                ratio <= 1.10,
+                "{name} at {target} kbit/s: worst window {ratio:.3}×"
+            );
+        }
+    }
+}

@@ -3,17 +3,25 @@
 //! period.
 //!
 //! What the offline encoder reads from a period's own frames, this one takes from the frames it
-//! has already seen (the *history*, at most one intra period):
+//! has already seen (the *history*, one intra period):
 //!
 //! * the P ranges of an intra plane: the largest step-to-step levels of the history, with a
-//!   margin; a difference that still overflows them starts a new intra plane (DECISIONS §9
-//!   *Out of range*, remedy 4);
+//!   margin (with a rate: both ways, [`RATE_RANGE_GROW`] times, at least [`RATE_RANGE_FLOOR`]
+//!   per second); without a rate a difference that overflows them starts a new intra plane
+//!   (DECISIONS §9 *Out of range*, remedy 4); with a rate it is held to the range and the
+//!   closed loop catches up, unless it is far out, lasts, or comes in the first period;
 //! * with `target_kbps`, the quantiser, the mask and the frame subsampling of the next period:
 //!   the history is priced at candidate quantisers with a scratch encoder (encode, count, drop),
-//!   on the assumption that the next second moves like the last one. The first period is a
-//!   quarter of the usual length so that a history exists soon. Within a period, frames are
-//!   skipped (coded as repeats) while the bit budget is overspent, and a BAP left out of the mask
-//!   that starts to move starts a new intra plane (a change of motion).
+//!   on the assumption that the next period moves like the last one, times a correction (what
+//!   the last period really cost against its own frames priced the same way: the cost of the
+//!   live ranges' margins), planned at [`RATE_HEADROOM`] of the target. The first period is a
+//!   quarter of the usual length so that a history exists soon; until a whole period has been
+//!   seen no BAP is left out. A BAP left out as still that starts to move starts a new intra
+//!   plane (a change of motion).
+//! * the rate window: no [`RATE_WINDOW_S`] window of output takes more than [`WINDOW_CAP`]
+//!   times the target. A P plane that would go over holds its cheapest BAPs (level 0: the
+//!   smallest lever-arm-weighted motion first) until it fits, or repeats the last frame; an
+//!   intra plane waits until the window has room for it (its P planes go on meanwhile).
 //!
 //! The start-code hazards of DECISIONS §9 are cured as offline: a P plane that would emulate a
 //! start code is coded as an intra plane instead; a P plane lying inside one byte just before a
@@ -36,6 +44,8 @@ struct LiveTrack {
     rec: i64,
     /// Added to input values in this period (an angle wrapped to fit the intra range).
     delta: i64,
+    /// Consecutive P planes in which the level was held to the range (the motion outruns it).
+    held: u32,
 }
 
 /// The intra period being written.
@@ -75,17 +85,19 @@ pub(super) struct LiveState {
     taken_bits: u64,
     /// Whether a full-length period has been started (the first one is short).
     started: bool,
-    /// Rate control: actual bits over priced bits, smoothed. The history is priced with ranges
-    /// fitted to it; the live ranges carry a margin and the future differs from the past, so
-    /// the prices are corrected by what the last periods really cost.
+    /// Rate control: what a period really cost over its own frames priced by the scratch
+    /// encoder (exact ranges), smoothed: the cost of the live ranges' margins.
     correction: f64,
-    /// The price per frame of the open period's choice, and where the period began (absolute
-    /// bit position).
-    priced_per_frame: f64,
+    /// Where the open period began (absolute bit position).
     period_start: u64,
     /// Per BAP (by index), how much wider than the history says its P range is made: doubled
     /// when the motion outgrows it, easing back at every period.
     boost: Vec<f64>,
+    /// Rate control: bits written while each of the last frames was pushed (newest last), at
+    /// most one 2-second window.
+    window: VecDeque<u64>,
+    /// Bits of the last intra plane (placement record included): the estimate of the next.
+    last_intra_bits: Option<u64>,
 }
 
 impl Default for LiveState {
@@ -96,10 +108,11 @@ impl Default for LiveState {
             last_p: None,
             taken_bits: 0,
             started: false,
-            correction: 1.0,
-            priced_per_frame: 0.0,
+            correction: RANGE_MARGIN_COST,
             period_start: 0,
             boost: vec![1.0; fba_core::NUM_BAPS + 1],
+            window: VecDeque::new(),
+            last_intra_bits: None,
         }
     }
 }
@@ -115,6 +128,35 @@ const MIN_P_LEVELS: i64 = 1;
 
 /// The most a P range is widened beyond the history's motion after overflows.
 const MAX_BOOST: f64 = 8.0;
+
+/// Rate control: P ranges are this many times the largest step of the history (both ways).
+/// Measured offline on the corpus: ranges twice the exact ones cost 3 % more bits, four times
+/// 8 % (BENCHMARKS.md, *Low delay*).
+const RATE_RANGE_GROW: f64 = 3.0;
+
+/// Rate control: the least a P range holds, per second (radians for angles, metres for
+/// translations): fast gestures (kicks, swings) reach several radians per second.
+const RATE_RANGE_FLOOR: f64 = 5.0;
+
+/// Rate control: the first estimate of [`LiveState::correction`], what the live ranges cost
+/// over exact ones (measured on the corpus: 1.2–1.27 at 8 kbit/s).
+const RANGE_MARGIN_COST: f64 = 1.25;
+
+/// Rate control: a period is planned at this share of the target, the rest is headroom for
+/// motion that costs more than the history said.
+const RATE_HEADROOM: f64 = 0.92;
+
+/// Rate control: a new intra plane is expected to cost this much more than the last one.
+const INTRA_ESTIMATE_MARGIN: f64 = 1.2;
+
+/// Rate control: the window over which the rate is held (EVALUATION.md and issue 4: every
+/// 2-second window within ±10 % of the target), seconds.
+pub const RATE_WINDOW_S: f64 = 2.0;
+
+/// Rate control: the most bits a low-delay stream writes in any [`RATE_WINDOW_S`] window, as a
+/// multiple of the target's share. Below the issue's 1.1 by the byte a receiver may see late
+/// (bits leave the encoder in whole bytes).
+pub const WINDOW_CAP: f64 = 1.06;
 
 impl Encoder {
     fn abs_pos(&self) -> u64 {
@@ -141,18 +183,78 @@ impl Encoder {
             self.bucket = (self.bucket + share).clamp(-cap, cap);
         }
         self.live.history.push_back(f.clone());
-        while self.live.history.len() > self.period {
+        while self.live.history.len() > self.period + 1 {
             self.live.history.pop_front();
         }
-        self.live_code(&f, false)
+        let start = self.abs_pos();
+        let r = self.live_code(&f, false);
+        let bits = self.abs_pos().saturating_sub(start);
+        self.note_frame_bits(bits);
+        r
+    }
+
+    /// Frames in a rate window.
+    fn window_frames(&self) -> usize {
+        ((RATE_WINDOW_S * self.cfg.frame_rate).round() as usize).max(1)
+    }
+
+    fn note_frame_bits(&mut self, bits: u64) {
+        if self.cfg.target_kbps.is_none() {
+            return;
+        }
+        let w = self.window_frames();
+        self.live.window.push_back(bits);
+        while self.live.window.len() >= w {
+            self.live.window.pop_front();
+        }
+    }
+
+    /// Rate control: the bits the frame being coded may still take without any window of
+    /// [`RATE_WINDOW_S`] going over [`WINDOW_CAP`] times the target (infinite without a target).
+    fn window_room(&self) -> f64 {
+        match self.cfg.target_kbps {
+            None => f64::INFINITY,
+            Some(k) => {
+                let cap = WINDOW_CAP * k * 1000.0 * RATE_WINDOW_S;
+                cap - self.live.window.iter().sum::<u64>() as f64
+            }
+        }
+    }
+
+    /// Rate control: whether a new intra plane is expected to fit the window now.
+    fn intra_fits(&self) -> bool {
+        match self.live.last_intra_bits {
+            Some(b) => INTRA_ESTIMATE_MARGIN * b as f64 <= self.window_room(),
+            None => true,
+        }
     }
 
     /// Codes `f`: a P plane of the open period, or a new intra plane.
     fn live_code(&mut self, f: &BapFrame, force: bool) -> Result<(), EncodeError> {
-        let new = match &self.live.period {
-            None => true,
-            Some(p) => p.frames >= p.len || p.source != *f.mask() || self.left_out_moves(p, f),
+        let (new, same_mask) = match &self.live.period {
+            None => (true, false),
+            Some(p) => {
+                let same = p.source == *f.mask();
+                (
+                    p.frames >= p.len || !same || self.left_out_moves(p, f),
+                    same,
+                )
+            }
         };
+        if new && !force && self.live.period.is_some() && !self.intra_fits() {
+            // The window has no room for an intra plane yet: the period goes on (or, with a
+            // new mask that its P planes cannot carry, the frame repeats the last one).
+            self.report.postponed_intra += 1;
+            if same_mask {
+                return self.live_p(f, false);
+            }
+            self.pending_skip += 1;
+            self.report.skipped_frames += 1;
+            if let Some(p) = self.live.period.as_mut() {
+                p.frames += 1;
+            }
+            return Ok(());
+        }
         if new {
             self.live_intra(f)
         } else {
@@ -163,8 +265,10 @@ impl Encoder {
     /// Whether a BAP the period leaves out has moved beyond its budget from what the decoder
     /// holds.
     fn left_out_moves(&self, p: &LivePeriod, f: &BapFrame) -> bool {
-        // Beyond its budget after half a period, or four times beyond it at once: an intra plane
-        // costs hundreds of bits, so a brief excursion waits.
+        // Eight times beyond its budget after half a period, or 32 times at once: an intra
+        // plane costs hundreds of bits (more than a little drift of a BAP that hardly moved),
+        // so a brief excursion waits (measured on the corpus: BENCHMARKS.md, *Low delay*).
+        let (near, far) = (8, 32);
         let settled =
             2 * p.frames >= p.len && (self.cfg.target_kbps.is_none() || self.bucket >= 0.0);
         p.watch
@@ -174,7 +278,7 @@ impl Encoder {
                 Some(h) => {
                     let tol = tolerance(&self.cfg, id, self.cfg.scaling.qstep(id, p.q));
                     let dev = (f.value_or_default(id) as i64 - h).abs();
-                    dev > 4 * tol || (settled && dev > tol)
+                    dev > far * tol || (settled && dev > near * tol)
                 }
             })
     }
@@ -299,14 +403,27 @@ impl Encoder {
                     let n = default_need(id, qs);
                     (lo, hi) = (-n, n);
                 }
-                // With a rate, skipped frames double a difference: room for one.
+                // With a rate: both ways (a joint that went one way in the last second comes
+                // back), RATE_RANGE_GROW times the history's motion and at least
+                // RATE_RANGE_FLOOR per second. Wide ranges cost little (a few per cent of the P
+                // bits, BENCHMARKS.md) and a motion that outruns its range costs a lag or an
+                // intra plane. Without a rate, 1.5 times the history's motion.
                 let rate = self.cfg.target_kbps.is_some();
                 let boost = &mut self.live.boost[id.index() as usize];
-                let grow = *boost * if rate { 2.0 } else { 1.5 };
+                let grow = *boost * if rate { RATE_RANGE_GROW } else { 1.5 };
                 *boost = (*boost * 0.8).max(1.0);
                 let widen = |v: i64| (v as f64 * grow).ceil() as i64 + MIN_P_LEVELS;
-                let hi = widen(hi).min(lmax);
-                let lo = -widen(-lo).min(lmax);
+                let (lo, hi, floor) = if rate {
+                    let unit = if id.is_angle() { 1e5 } else { 1e3 };
+                    let floor = (RATE_RANGE_FLOOR * unit / self.cfg.frame_rate / qs.max(1) as f64)
+                        .ceil() as i64;
+                    let m = hi.max(-lo);
+                    (-m, m, floor)
+                } else {
+                    (lo, hi, 0)
+                };
+                let hi = widen(hi).max(floor).min(lmax);
+                let lo = -widen(-lo).max(floor).min(lmax);
                 let v = |need: i64| sc.range_v_for(need, q).expect("need ≤ max_level") as u8;
                 let s = id.slot();
                 i_max[s] = v(l.max(0));
@@ -323,12 +440,14 @@ impl Encoder {
                     hi: b(p_max[s]),
                     rec: dequantise(l, qs),
                     delta,
+                    held: 0,
                 });
             }
         }
         let start = self.abs_pos();
         self.write_intra_plane(q, mask, [i_max, i_min, p_max, p_min], &intra, new_placement);
         let spent = self.abs_pos() - start;
+        self.live.last_intra_bits = Some(spent);
         self.spend(spent);
         for t in &tracks {
             let out = t.rec + self.placement.offset(t.id) - t.delta;
@@ -377,14 +496,24 @@ impl Encoder {
             let x = f.value_or_default(t.id) as i64 - self.placement.offset(t.id) + t.delta;
             let mut l = level_within(x - t.rec, t.qstep, t.tol);
             if l < t.lo || l > t.hi {
-                let far = l > 4 * t.hi.max(1) || l < 4 * t.lo.min(-1);
-                let skipped = self.pending_skip > 0 || p.k > 1;
-                if self.cfg.target_kbps.is_some() && skipped && !far {
-                    // Frames skipped for the rate grew the difference: an intra plane would cost
-                    // more than catching up, so take the range's bound now and let the closed
-                    // loop bring the rest over the next frames. Otherwise (the motion outgrew
-                    // the ranges estimated from the history) a new intra plane estimates them
-                    // again.
+                let far = l > 2 * t.hi.max(1) || l < 2 * t.lo.min(-1);
+                let rate = self.cfg.target_kbps.is_some();
+                // The first (short) period's ranges are guesses: re-estimate them from what
+                // it saw when the window has room for three more intra planes.
+                let learning = p.len < self.period
+                    && self
+                        .live
+                        .last_intra_bits
+                        .is_some_and(|b| 3.0 * b as f64 <= self.window_room());
+                if rate && !((far || t.held >= 2 || learning) && self.intra_fits()) {
+                    // With a rate, an intra plane costs hundreds of bits (its four range sets,
+                    // DECISIONS §5): take the range's bound now and let the closed loop bring
+                    // the rest over the next frames; the next period's range for this BAP is
+                    // wider. A far overflow (twice the range), one that lasts (a third frame
+                    // at the bound) or one in the first period starts a new intra plane that
+                    // estimates the ranges again, when the window has room for it.
+                    let b = &mut self.live.boost[t.id.index() as usize];
+                    *b = (*b * 1.5).min(MAX_BOOST);
                     l = l.clamp(t.lo, t.hi);
                     self.report.catch_up += 1;
                 } else {
@@ -396,6 +525,14 @@ impl Encoder {
                 }
             }
             levels.push(l);
+        }
+        let p = self.live.period.as_mut().expect("a period is open");
+        for (t, &l) in p.tracks.iter_mut().zip(&levels) {
+            t.held = if l == t.lo || l == t.hi {
+                t.held + 1
+            } else {
+                0
+            };
         }
         let still = levels.iter().all(|&l| l == 0);
         let rate = self.cfg.target_kbps.is_some();
@@ -417,27 +554,42 @@ impl Encoder {
         }
         let start = self.abs_pos();
         let before = (self.pending_skip, self.bucket);
-        let ph = PlaneHeader {
-            is_intra: false,
-            frame_rate: None,
-            time_code: None,
-            skip_frames: self.pending_skip,
-        };
-        ph.write(&mut self.w);
-        let mut enc = ArithEncoder::new();
-        let p = self.live.period.as_ref().expect("a period is open");
-        for (i, m) in p.models.iter().enumerate() {
-            enc.encode(&mut self.w, m, (levels[i] - p.tracks[i].lo) as usize);
-        }
-        enc.flush(&mut self.w);
         let rel = start - self.live.taken_bits;
+        let (mut bits, mut hazard) = self.write_live_p(&levels);
+        let mut room = self.window_room();
+        if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.live.last_intra_bits)
+            && p.frames > p.len + self.period
+        {
+            // An intra plane has waited a whole period for room: P planes leave it that room
+            // as the window slides on (holding BAPs, or repeating frames, for a few frames).
+            room -= INTRA_ESTIMATE_MARGIN * intra as f64;
+        }
+        if !force && bits as f64 > room {
+            // Over the window's cap: hold the BAPs whose hold costs the least (lever-arm weight
+            // times the motion held back) until the plane fits; when nothing fits, the frame
+            // repeats the last one.
+            self.w.truncate(rel);
+            match self.live_degrade(&levels, room) {
+                Some((n, held)) => {
+                    levels = held;
+                    (bits, hazard) = self.write_live_p(&levels);
+                    self.report.window_holds += n as u64;
+                }
+                None => {
+                    self.pending_skip += 1;
+                    self.report.skipped_frames += 1;
+                    self.report.window_skips += 1;
+                    return Ok(());
+                }
+            }
+        }
+        let _ = bits;
         if emulates_start_code(&self.w, rel) {
             self.w.truncate(rel);
             self.report.start_code_guard_intra += 1;
             self.live.period = None;
             return self.live_intra(f);
         }
-        let hazard = enc.trailing_zero_run() >= 21;
         self.report.rewind_hazards += hazard as u64;
         let p = self.live.period.as_mut().expect("a period is open");
         for (i, t) in p.tracks.iter_mut().enumerate() {
@@ -464,6 +616,75 @@ impl Encoder {
             rewind_hazard: hazard,
         });
         Ok(())
+    }
+
+    /// Writes a P plane of the open period with these levels; returns its bits and whether its
+    /// arithmetic segment ends in a long zero run (DECISIONS §9).
+    fn write_live_p(&mut self, levels: &[i64]) -> (u64, bool) {
+        let start = self.abs_pos();
+        let ph = PlaneHeader {
+            is_intra: false,
+            frame_rate: None,
+            time_code: None,
+            skip_frames: self.pending_skip,
+        };
+        ph.write(&mut self.w);
+        let mut enc = ArithEncoder::new();
+        let p = self.live.period.as_ref().expect("a period is open");
+        for (i, m) in p.models.iter().enumerate() {
+            enc.encode(&mut self.w, m, (levels[i] - p.tracks[i].lo) as usize);
+        }
+        enc.flush(&mut self.w);
+        (self.abs_pos() - start, enc.trailing_zero_run() >= 21)
+    }
+
+    /// The fewest BAPs to hold (level 0, cheapest first) for the P plane to fit `room` bits,
+    /// and the levels that gives; `None` when even holding all of them does not fit. Each
+    /// candidate is written, measured and cut back.
+    fn live_degrade(&mut self, levels: &[i64], room: f64) -> Option<(usize, Vec<i64>)> {
+        let p = self.live.period.as_ref().expect("a period is open");
+        let weight = |id: BapId| {
+            self.cfg
+                .weights
+                .as_ref()
+                .and_then(|w| w.get(id.index() as usize))
+                .copied()
+                .unwrap_or(1.0) as f64
+        };
+        let mut order: Vec<(usize, f64)> = p
+            .tracks
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| levels[*i] != 0)
+            .map(|(i, t)| (i, weight(t.id) * (levels[i].abs() * t.qstep) as f64))
+            .collect();
+        order.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let rel = self.abs_pos() - self.live.taken_bits;
+        let held = |n: usize| {
+            let mut l = levels.to_vec();
+            for &(i, _) in &order[..n] {
+                l[i] = 0;
+            }
+            l
+        };
+        let fits = |enc: &mut Encoder, n: usize| {
+            let (bits, _) = enc.write_live_p(&held(n));
+            enc.w.truncate(rel);
+            bits as f64 <= room
+        };
+        if order.is_empty() || !fits(self, order.len()) {
+            return None;
+        }
+        let (mut lo, mut hi) = (0usize, order.len());
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if fits(self, mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some((hi, held(hi)))
     }
 
     /// Ends a low-delay stream: the last frame is never left as a skipped frame (a later plane
@@ -498,20 +719,19 @@ impl Encoder {
         kbps: f64,
         len: usize,
     ) -> Result<(u8, usize, BapMask, BapMask), EncodeError> {
-        let share = kbps * 1000.0 * len as f64 / self.cfg.frame_rate;
+        // Plan below the target (RATE_HEADROOM): the next period moves like the last one only
+        // roughly, and a window over its cap costs repeated frames.
+        let share = RATE_HEADROOM * kbps * 1000.0 * len as f64 / self.cfg.frame_rate;
         let budget = (share + self.bucket.clamp(-share, share)).max(0.0);
-        if let Some(p) = &self.live.period
-            && self.live.priced_per_frame > 0.0
-            && p.frames > 0
-        {
-            let actual = (self.abs_pos() - self.live.period_start) as f64 / p.frames as f64;
-            let ratio = (actual / self.live.priced_per_frame).clamp(0.5, 4.0);
-            self.live.correction = (0.5 * self.live.correction + 0.5 * ratio).clamp(0.5, 4.0);
-        }
-        self.live.period_start = self.abs_pos();
-        let correction = self.live.correction;
         let history: Vec<BapFrame> = self.live.history.iter().cloned().collect();
-        let strays = self.strays(f.mask(), &history);
+        let mut strays = self.strays(f.mask(), &history);
+        if history.len() < self.period {
+            // Less than a period seen: a BAP still so far may just not have moved yet, and one
+            // left out that moves costs a new intra plane. Keep them all.
+            for st in strays.iter_mut() {
+                st.1 = i64::MAX / 4;
+            }
+        }
         let mut scratch_cfg = self.cfg.clone();
         scratch_cfg.low_delay = false;
         scratch_cfg.target_kbps = None;
@@ -520,15 +740,48 @@ impl Encoder {
             let e = Encoder::new(scratch_cfg.clone())?;
             8 * e.finish()?.0.len() as u64
         };
+        // Correction: what the last period really cost against its own frames priced the same
+        // way. The price of a period is then a forecast from the history (the motion may
+        // change) times what the live ranges cost over exact ones (systematic).
+        if let Some(p) = &self.live.period
+            && p.frames < history.len()
+        {
+            let h = history.len();
+            let fr = &history[h - 1 - p.frames..h - 1];
+            let mut c = scratch_cfg.clone();
+            c.bap_quant = p.q;
+            let mut m = BapMask::empty();
+            for t in &p.tracks {
+                m.insert(t.id);
+            }
+            c.mask = Some(m);
+            c.skip_unchanged = true;
+            c.intra_period = Some(fr.len() as u32);
+            let frs = if p.k > 1 {
+                subsample(fr, p.k, false)
+            } else {
+                fr.to_vec()
+            };
+            let (bytes, _) = encode(&frs, &c)?;
+            let re = (8 * bytes.len() as u64).saturating_sub(base) as f64;
+            let actual = (self.abs_pos() - self.live.period_start) as f64;
+            if re > 0.0 {
+                let ratio = (actual / re).clamp(0.8, 2.0);
+                self.live.correction = 0.5 * self.live.correction + 0.5 * ratio;
+            }
+        }
+        self.live.period_start = self.abs_pos();
+        let correction = self.live.correction;
         if history.len() < 2 {
-            // Nothing seen moving yet: the finest quantiser whose intra plane takes at most a
-            // quarter of a full period's share (the first period is short, the rest follows).
+            // Nothing seen moving yet: the finest quantiser whose intra plane takes at most an
+            // eighth of a full period's share (the first period is short, the rest follows;
+            // an intra plane costs about the same at every quantiser, its P planes do not).
             let full = kbps * 1000.0 * self.period as f64 / self.cfg.frame_rate;
             for q in 1..=MAX_BAP_QUANT {
                 let mut c = scratch_cfg.clone();
                 c.bap_quant = q;
                 let (bytes, _) = encode(std::slice::from_ref(f), &c)?;
-                if (8 * bytes.len() as u64).saturating_sub(base) as f64 <= full / 4.0 {
+                if (8 * bytes.len() as u64).saturating_sub(base) as f64 <= full / 8.0 {
                     return Ok((q, 1, *f.mask(), *f.mask()));
                 }
             }
@@ -556,8 +809,6 @@ impl Encoder {
         };
         let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
         let choice = rate_choice(&self.cfg, start, budget, &strays, &mut price)?;
-        self.live.priced_per_frame =
-            price(choice.0, choice.1, &choice.2)? / correction / len as f64;
         Ok(choice)
     }
 }
