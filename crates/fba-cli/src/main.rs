@@ -238,6 +238,15 @@ enum Command {
     },
     /// Talk with the autonomous actor: lines from standard input, replies on standard output,
     /// its body (gestures, gaze, idle behaviour) written as BAPs.
+    ///
+    /// Offline, each reply is performed to its end before the next line is read, and the same
+    /// seed and lines give the same motion (-o). With --server the actor is live in a relay
+    /// room: it runs in real time at --fps (idle behaviour between turns), each frame coded by
+    /// the low-delay encoder and sent at once, so a viewer of the room sees it; a line is
+    /// answered as soon as it is typed and the gestures start with the next frame. At the end
+    /// of input (or when the actor closes the conversation) it finishes the last reply and an
+    /// idle moment, then leaves the room; Ctrl-C leaves at once. -o then writes the frames it
+    /// published.
     Chat {
         /// Seed: the same seed and lines replay the same conversation and motion.
         #[arg(long, default_value_t = 0)]
@@ -251,7 +260,7 @@ enum Command {
         /// Output .fba, .bvh, .bap or .glb file of the body's motion.
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// Publish the body to this relay (ws://host:port) when the conversation ends.
+        /// Perform live in a room of this relay (ws://host:port), frame by frame.
         #[arg(long, requires_all = ["room", "token"])]
         server: Option<String>,
         /// Relay room.

@@ -13,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use bytes::Bytes;
 use fba_codec::planes::{PlaneBits, PlaneSplitter, StreamAssembler};
 use fba_codec::{Encoder, EncoderConfig};
+use fba_core::BapFrame;
 use fba_relay::client::{self, Receiver, Sender};
 use fba_relay::frame::{
     self, ClientMsg, HEADER_BYTES, Hello, PLANE_INTRA, PLANE_START_CODE, Plane, ServerMsg, Wants,
@@ -205,25 +206,9 @@ pub fn client_cmd(a: ClientArgs) -> Result<()> {
     };
     let rt = runtime()?;
     rt.block_on(async move {
-        let hello = Hello {
-            room: a.room.clone(),
-            name: a.name.clone(),
-            token: a.token.clone(),
-            wants: Wants::AS_PUBLISHED,
-        };
-        let (tx, rx, welcome) = client::connect(
-            &a.server,
-            hello,
-            fba_relay::config::DEFAULT_MAX_MESSAGE_BYTES,
-        )
-        .await?;
-        eprintln!(
-            "fba client: joined room {} as {} (id {}), {} others there",
-            a.room,
-            a.name,
-            welcome.you,
-            welcome.participants.len()
-        );
+        let bdp = source.as_ref().and_then(Source::bdp);
+        let (tx, rx, welcome) =
+            join("fba client", &a.server, &a.room, &a.name, &a.token, bdp).await?;
         let recorder = a.record.clone().map(|out| {
             let from = a.from.clone();
             let known = welcome.participants.clone();
@@ -256,7 +241,7 @@ enum Source {
     },
     /// Frames to encode live.
     Frames {
-        frames: Vec<fba_core::BapFrame>,
+        frames: Vec<BapFrame>,
         fps: f64,
         looped: bool,
         kbps: Option<f64>,
@@ -265,6 +250,13 @@ enum Source {
 }
 
 impl Source {
+    /// The body definition (BDP JSON) of the motion, when it has one.
+    fn bdp(&self) -> Option<String> {
+        match self {
+            Source::Planes { bdp, .. } | Source::Frames { bdp, .. } => bdp.clone(),
+        }
+    }
+
     fn open(path: &Path, kbps: Option<f64>, looped: bool) -> Result<Source> {
         let is_fba = path
             .extension()
@@ -317,14 +309,97 @@ fn bdp_beside(path: &Path) -> Option<String> {
     std::fs::read_to_string(path.with_file_name(format!("{stem}.bdp.json"))).ok()
 }
 
-/// Publishes at the frame rate: each plane at its frame's time.
-async fn publish(mut tx: Sender, src: Source) -> Result<()> {
-    let bdp = match &src {
-        Source::Planes { bdp, .. } | Source::Frames { bdp, .. } => bdp.clone(),
+/// Joins a relay room as `name`: the hello, the welcome, then the body definition (BDP JSON)
+/// when the motion has one. Says so on standard error, prefixed with `who` (`fba client`).
+pub(crate) async fn join(
+    who: &str,
+    server: &str,
+    room: &str,
+    name: &str,
+    token: &str,
+    bdp: Option<String>,
+) -> Result<(Sender, Receiver, client::Welcome)> {
+    let hello = Hello {
+        room: room.into(),
+        name: name.into(),
+        token: token.into(),
+        wants: Wants::AS_PUBLISHED,
     };
+    let (mut tx, rx, welcome) =
+        client::connect(server, hello, fba_relay::config::DEFAULT_MAX_MESSAGE_BYTES).await?;
+    eprintln!(
+        "{who}: joined room {room} as {name} (id {}), {} others there",
+        welcome.you,
+        welcome.participants.len()
+    );
     if let Some(j) = bdp {
         tx.send(&ClientMsg::Bdp(Bytes::from(j))).await?;
     }
+    Ok((tx, rx, welcome))
+}
+
+/// Publishes frames as they are made: the low-delay encoder codes each frame when it comes
+/// (ranges and, with a target rate, the quantiser from the frames already seen, as a live
+/// sender must) and its plane leaves as soon as it exists. `fba client --publish` of motion and
+/// `fba chat --server` publish through it.
+pub(crate) struct LivePublisher {
+    enc: Encoder,
+    split: PlaneSplitter,
+    seq: u32,
+}
+
+impl LivePublisher {
+    /// A publisher of frames at `fps`, within `kbps` kbit/s when given.
+    pub(crate) fn new(fps: f64, kbps: Option<f64>) -> Result<LivePublisher> {
+        let cfg = EncoderConfig {
+            frame_rate: fps,
+            target_kbps: kbps,
+            low_delay: true,
+            ..EncoderConfig::default()
+        };
+        Ok(LivePublisher {
+            enc: Encoder::new(cfg)?,
+            split: PlaneSplitter::new(),
+            seq: 0,
+        })
+    }
+
+    /// Codes `frame` and sends the planes it completes.
+    pub(crate) async fn send_frame(&mut self, tx: &mut Sender, frame: &BapFrame) -> Result<()> {
+        self.enc.push_frame(frame)?;
+        let bytes = self.enc.take_bytes();
+        send_planes(tx, &mut self.split, &mut self.seq, &bytes).await
+    }
+
+    /// Ends the stream (what the encoder still holds, and the end code); the planes sent in all.
+    pub(crate) async fn finish(self, tx: &mut Sender) -> Result<u32> {
+        let LivePublisher {
+            enc,
+            mut split,
+            mut seq,
+        } = self;
+        let (rest, _) = enc.finish()?;
+        send_planes(tx, &mut split, &mut seq, &rest).await?;
+        Ok(seq)
+    }
+}
+
+/// Splits `bytes` of a stream into planes and sends each, numbering them from `seq` on.
+async fn send_planes(
+    tx: &mut Sender,
+    split: &mut PlaneSplitter,
+    seq: &mut u32,
+    bytes: &[u8],
+) -> Result<()> {
+    for p in split.push(bytes)? {
+        tx.send(&plane_msg(*seq, &p)).await?;
+        *seq = seq.wrapping_add(1);
+    }
+    Ok(())
+}
+
+/// Publishes at the frame rate: each plane at its frame's time.
+async fn publish(mut tx: Sender, src: Source) -> Result<()> {
     let t0 = Instant::now();
     let mut seq = 0u32;
     let mut sent_frames = 0u64;
@@ -355,36 +430,16 @@ async fn publish(mut tx: Sender, src: Source) -> Result<()> {
             ..
         } => {
             // Live: each frame's plane leaves with the frame (no intra period of look-ahead).
-            let cfg = EncoderConfig {
-                frame_rate: fps,
-                target_kbps: kbps,
-                low_delay: true,
-                ..EncoderConfig::default()
-            };
-            let mut enc = Encoder::new(cfg)?;
-            let mut split = PlaneSplitter::new();
-            let mut i = 0usize;
-            loop {
-                let last = i + 1 == frames.len() && !looped;
-                enc.push_frame(&frames[i % frames.len()])?;
-                let bytes = if last {
-                    let (rest, _) =
-                        std::mem::replace(&mut enc, Encoder::new(EncoderConfig::default())?)
-                            .finish()?;
-                    rest
-                } else {
-                    enc.take_bytes()
-                };
-                for p in split.push(&bytes)? {
-                    tokio::time::sleep_until(send_at(p.frame as u64, fps).into()).await;
-                    tx.send(&plane_msg(seq, &p)).await?;
-                    seq = seq.wrapping_add(1);
-                }
-                if last {
+            let mut live = LivePublisher::new(fps, kbps)?;
+            for i in 0u64.. {
+                if !looped && i as usize >= frames.len() {
                     break;
                 }
-                i += 1;
+                tokio::time::sleep_until(send_at(i, fps).into()).await;
+                live.send_frame(&mut tx, &frames[i as usize % frames.len()])
+                    .await?;
             }
+            seq = live.finish(&mut tx).await?;
         }
     }
     eprintln!("fba client: published {seq} planes");
@@ -439,7 +494,9 @@ async fn record(
                     plane.bit_len(),
                     plane.flags & PLANE_START_CODE != 0,
                 );
+                // Flushed plane by plane: the file grows as the stream arrives.
                 w.write_all(&asm.take_complete_bytes())?;
+                w.flush()?;
                 planes += 1;
             }
             Ok(Some(_)) => {}

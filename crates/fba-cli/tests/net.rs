@@ -2,68 +2,19 @@
 //! recorder through a relay, the recording decoding to exactly the published frames, and a
 //! refused client exiting with status 1 and the server's reason.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod support;
+
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use fba_codec::{EncoderConfig, decode, encode};
 use fba_core::demo::{DemoBody, demo_motion};
-
-fn fba() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_fba"))
-}
+use support::{fba, recorder, relay, signal, token, wait_exit};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fba-net-test-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
-}
-
-/// Kills a child on drop (a failing test leaves no process behind).
-struct Proc(Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn signal(child: &Child, sig: &str) {
-    let _ = Command::new("kill")
-        .args([sig, &child.id().to_string()])
-        .status();
-}
-
-fn token(secret: &Path, room: &str, name: &str) -> String {
-    let out = fba()
-        .args(["token", "--secret"])
-        .arg(secret)
-        .args(["--room", room, "--name", name, "--ttl", "600"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().to_string()
-}
-
-/// Waits for a line containing `what` on a reader, up to `limit`.
-fn wait_line(r: &mut impl BufRead, what: &str, limit: Duration) -> String {
-    let t = Instant::now();
-    let mut line = String::new();
-    while t.elapsed() < limit {
-        line.clear();
-        if r.read_line(&mut line).unwrap_or(0) == 0 {
-            break;
-        }
-        if line.contains(what) {
-            return line;
-        }
-    }
-    panic!("no line with {what:?} within {limit:?}");
 }
 
 #[test]
@@ -74,24 +25,7 @@ fn publish_and_record_through_a_relay_and_refuse_a_bad_token() {
     let t = token(&secret, "r", "pub");
     assert!(t.starts_with("1.") && t.len() > 70, "{t}");
     // The relay.
-    let mut serve = Proc(
-        fba()
-            .args(["serve", "--listen", "127.0.0.1:0", "--secret"])
-            .arg(&secret)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let mut out = BufReader::new(serve.0.stdout.take().unwrap());
-    let line = wait_line(&mut out, "listening on", Duration::from_secs(20));
-    let addr = line
-        .split_whitespace()
-        .nth(4)
-        .unwrap()
-        .trim_end_matches(',')
-        .to_string();
-    let url = format!("ws://{addr}");
+    let (mut serve, url) = relay(&secret, Duration::from_secs(20));
     // A stream to publish.
     let frames = demo_motion(DemoBody::Subset66, 75, 30.0);
     let (bytes, _) = encode(
@@ -107,21 +41,14 @@ fn publish_and_record_through_a_relay_and_refuse_a_bad_token() {
     let published = decode(&bytes).unwrap().frames;
     // The recorder first, then the publisher.
     let recording = tmp("rec.fba");
-    let mut rec = Proc(
-        fba()
-            .args([
-                "client", "--server", &url, "--room", "r", "--name", "rec", "--token",
-            ])
-            .arg(token(&secret, "r", "rec"))
-            .arg("--record")
-            .arg(&recording)
-            .args(["--from", "pub"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
+    let mut rec = recorder(
+        &url,
+        &secret,
+        "r",
+        "pub",
+        &recording,
+        Duration::from_secs(20),
     );
-    let mut rec_err = BufReader::new(rec.0.stderr.take().unwrap());
-    wait_line(&mut rec_err, "joined room r", Duration::from_secs(20));
     let t0 = Instant::now();
     let status = fba()
         .args([
@@ -140,17 +67,7 @@ fn publish_and_record_through_a_relay_and_refuse_a_bad_token() {
     );
     std::thread::sleep(Duration::from_millis(300));
     signal(&rec.0, "-TERM");
-    let t = Instant::now();
-    let st = loop {
-        if let Some(st) = rec.0.try_wait().unwrap() {
-            break st;
-        }
-        assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "recorder did not stop"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let st = wait_exit(&mut rec, "the recorder", Duration::from_secs(10));
     assert!(st.success());
     let recorded = decode(&std::fs::read(&recording).unwrap()).unwrap().frames;
     assert_eq!(recorded.len(), published.len());
@@ -175,9 +92,5 @@ fn publish_and_record_through_a_relay_and_refuse_a_bad_token() {
     );
     // The relay is still there, and stops on SIGTERM.
     signal(&serve.0, "-TERM");
-    let t = Instant::now();
-    while serve.0.try_wait().unwrap().is_none() {
-        assert!(t.elapsed() < Duration::from_secs(10), "relay did not stop");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_exit(&mut serve, "the relay", Duration::from_secs(10));
 }
