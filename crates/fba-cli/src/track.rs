@@ -35,6 +35,11 @@ pub struct TrackArgs {
     /// (l_hand, r_foot, …), comma-separated.
     #[arg(long, default_value = "head,hands,pelvis,feet")]
     pub sensors: String,
+    /// What drives the legs when no pelvis or foot tracker is given: `standing` (the pelvis
+    /// below the head, the feet below the hips) or `from-head` (an estimator that walks them
+    /// after the head's travel and bob; BENCHMARKS.md, Direct control).
+    #[arg(long, value_enum, default_value_t = LegsArg::Standing)]
+    pub legs: LegsArg,
     /// With --synthesize-from: noise on the readings, cm (standard deviation per axis; the
     /// orientation gets as many degrees).
     #[arg(long, value_name = "CM", default_value_t = 0.0)]
@@ -68,6 +73,15 @@ pub struct TrackArgs {
     /// Also write the readings used as JSON lines (e.g. the synthesised ones).
     #[arg(long, value_name = "FILE.jsonl")]
     pub write_readings: Option<PathBuf>,
+}
+
+/// `--legs`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LegsArg {
+    /// The pelvis below the head, the feet below the hips.
+    Standing,
+    /// Walked after the head's travel and bob.
+    FromHead,
 }
 
 /// Parses `--sensors`.
@@ -221,7 +235,13 @@ pub fn run(a: &TrackArgs) -> Result<()> {
         std::fs::write(p, write_jsonl(&readings))
             .with_context(|| format!("{}: cannot write", p.display()))?;
     }
-    let mut ctl = DirectControl::new(skel, cal, IkOptions::default()).with_roles(&roles);
+    let legs = match a.legs {
+        LegsArg::Standing => fba_control::direct::Legs::Standing,
+        LegsArg::FromHead => fba_control::direct::Legs::FromHead,
+    };
+    let mut ctl = DirectControl::new(skel, cal, IkOptions::default())
+        .with_roles(&roles)
+        .with_legs(legs);
     let frames: Vec<BapFrame> = readings.iter().map(|f| ctl.step(f)).collect();
     eprintln!(
         "{name} -> {}: {} frames at {fps:.3} fps",

@@ -8,7 +8,8 @@
 //! dropouts. Run: `cargo run --release -p fba-control --example track_accuracy [-- CLIP_FILTER]`.
 
 use fba_body::skeleton::{default_joints, joint_index};
-use fba_control::direct::accuracy::{Accuracy, frame_values, reconstruct};
+use fba_control::direct::Legs;
+use fba_control::direct::accuracy::{Accuracy, frame_values, reconstruct_with};
 use fba_control::direct::ik::IkOptions;
 use fba_control::direct::synth::{SIX, SynthOptions, THREE};
 use fba_control::direct::tracker::Role;
@@ -33,8 +34,14 @@ fn main() -> anyhow::Result<()> {
         noise_rad: cm.to_radians(),
         ..SynthOptions::default()
     };
-    let configs: Vec<(&str, SynthOptions, bool)> = vec![
-        ("6 trackers, exact", SynthOptions::default(), false),
+    // (name, readings, through the codec, what drives untracked legs)
+    let configs: Vec<(&str, SynthOptions, bool, Legs)> = vec![
+        (
+            "6 trackers, exact",
+            SynthOptions::default(),
+            false,
+            Legs::FromHead,
+        ),
         (
             "6 trackers + elbows + knees, exact",
             SynthOptions {
@@ -51,14 +58,21 @@ fn main() -> anyhow::Result<()> {
                 ..SynthOptions::default()
             },
             false,
+            Legs::FromHead,
         ),
-        ("6 trackers, 1 cm noise", noise(1.0), false),
+        ("6 trackers, 1 cm noise", noise(1.0), false, Legs::FromHead),
         (
             "6 trackers, exact, encode→decode",
             SynthOptions::default(),
             true,
+            Legs::FromHead,
         ),
-        ("6 trackers, 1 cm noise, encode→decode", noise(1.0), true),
+        (
+            "6 trackers, 1 cm noise, encode→decode",
+            noise(1.0),
+            true,
+            Legs::FromHead,
+        ),
         (
             "3 trackers (head+hands), exact",
             SynthOptions {
@@ -66,6 +80,16 @@ fn main() -> anyhow::Result<()> {
                 ..SynthOptions::default()
             },
             false,
+            Legs::FromHead,
+        ),
+        (
+            "3 trackers, exact, legs standing (no estimator)",
+            SynthOptions {
+                roles: THREE.to_vec(),
+                ..SynthOptions::default()
+            },
+            false,
+            Legs::Standing,
         ),
         (
             "3 trackers, 1 cm noise",
@@ -74,6 +98,7 @@ fn main() -> anyhow::Result<()> {
                 ..noise(1.0)
             },
             false,
+            Legs::FromHead,
         ),
         (
             "6 trackers, mounts slipped 2 cm / 5° after calibration",
@@ -83,6 +108,7 @@ fn main() -> anyhow::Result<()> {
                 ..SynthOptions::default()
             },
             false,
+            Legs::FromHead,
         ),
         (
             "6 trackers, 100 ms latency (3 frames)",
@@ -91,6 +117,7 @@ fn main() -> anyhow::Result<()> {
                 ..SynthOptions::default()
             },
             false,
+            Legs::FromHead,
         ),
         (
             "6 trackers, dropouts 0.5/s of 0.2 s each",
@@ -100,8 +127,18 @@ fn main() -> anyhow::Result<()> {
                 ..SynthOptions::default()
             },
             false,
+            Legs::FromHead,
         ),
     ];
+    // TRACK_CONFIG=SUBSTRING keeps the configurations whose name contains it (diagnostics).
+    let keep = std::env::var("TRACK_CONFIG").unwrap_or_default();
+    let configs: Vec<_> = configs
+        .into_iter()
+        .filter(|(name, ..)| name.contains(keep.as_str()))
+        .collect();
+    if configs.is_empty() {
+        anyhow::bail!("no configuration name contains {keep:?}");
+    }
     let mut totals: Vec<Accuracy> = vec![Accuracy::new(); configs.len()];
     let mut total_frames = 0;
     for clip in &clips {
@@ -127,14 +164,15 @@ fn main() -> anyhow::Result<()> {
             ..IkOptions::default()
         };
         if std::env::var_os("TRACK_JOINTS").is_some() {
-            // Per-joint breakdown of the first configuration (diagnostics).
-            let rec = reconstruct(
+            // Per-joint breakdown of the first kept configuration (diagnostics).
+            let rec = reconstruct_with(
                 &r.skeleton,
                 &r.values,
                 r.fps,
                 &joints,
                 &configs[0].1,
                 ik.clone(),
+                configs[0].3,
             );
             for &j in &joints {
                 let mut a = Accuracy::new();
@@ -158,8 +196,16 @@ fn main() -> anyhow::Result<()> {
             .to_string_lossy()
             .to_string();
         let mut line = format!("{name:44}");
-        for (k, (_, opts, codec)) in configs.iter().enumerate() {
-            let rec = reconstruct(&r.skeleton, &r.values, r.fps, &joints, opts, ik.clone());
+        for (k, (_, opts, codec, legs)) in configs.iter().enumerate() {
+            let rec = reconstruct_with(
+                &r.skeleton,
+                &r.values,
+                r.fps,
+                &joints,
+                opts,
+                ik.clone(),
+                *legs,
+            );
             let acc = if *codec {
                 let cfg = fba_codec::EncoderConfig {
                     frame_rate: r.fps,

@@ -409,3 +409,217 @@ fn accuracy_on_a_shared_walk() {
     assert!(n.mean_cm <= 2.5, "{n:?}");
     assert!(e.mean_cm < n.mean_cm);
 }
+
+/// A walk by the gait engine, head and hands read from it (on the joints, no calibration),
+/// driven back through [`DirectControl`] with the legs `legs`: per frame the true and the
+/// reconstructed ankle centres, the root, and the estimator's planted flags.
+struct HeadOnlyRun {
+    true_ankles: Vec<[DVec3; 2]>,
+    got_ankles: Vec<[DVec3; 2]>,
+    true_root: Vec<DVec3>,
+    got_root: Vec<DVec3>,
+    planted: Vec<[bool; 2]>,
+    gaits: Vec<fba_control::direct::legs::Gait>,
+}
+
+fn head_only_run(speed: f64, seconds: f64, legs: fba_control::direct::Legs) -> HeadOnlyRun {
+    use fba_control::direct::synth::THREE;
+    use fba_control::skills::walk::{Walk, WalkParams};
+    let skel = Skeleton::hanim();
+    let fps = 25.0;
+    let mut w = Walk::on(
+        &skel,
+        WalkParams {
+            speed,
+            start_walking: speed > 0.0,
+            ..WalkParams::default()
+        },
+    )
+    .unwrap();
+    let frames = fba_control::skills::render(&mut w, (seconds * fps) as u32, fps);
+    let values = fba_control::direct::accuracy::frame_values(&frames);
+    let s = synthesize(
+        &skel,
+        &values,
+        fps,
+        &SynthOptions {
+            roles: THREE.to_vec(),
+            offset_mounts: false,
+            calibration_s: 0.0,
+            ..SynthOptions::default()
+        },
+    );
+    let mut ctl = DirectControl::new(skel.clone(), Calibration::identity(), IkOptions::default())
+        .with_roles(&THREE)
+        .with_legs(legs);
+    let ankles = [
+        joint_index("l_ankle").unwrap(),
+        joint_index("r_ankle").unwrap(),
+    ];
+    let mut run = HeadOnlyRun {
+        true_ankles: Vec::new(),
+        got_ankles: Vec::new(),
+        true_root: Vec::new(),
+        got_root: Vec::new(),
+        planted: Vec::new(),
+        gaits: Vec::new(),
+    };
+    for (f, v) in s.frames.iter().zip(&values) {
+        ctl.step(f);
+        let fk = forward_kinematics_with(&skel, |b| v[b.index() as usize]);
+        let got = ctl.ik().positions();
+        run.true_ankles.push(ankles.map(|a| fk.position[a]));
+        run.got_ankles.push(ankles.map(|a| got[a]));
+        run.true_root.push(fk.position[0]);
+        run.got_root.push(got[0]);
+        if let Some(lb) = ctl.lower_body() {
+            run.planted.push(lb.planted);
+            run.gaits.push(lb.gait);
+        }
+    }
+    run
+}
+
+fn horizontal(v: DVec3) -> DVec3 {
+    DVec3::new(v.x, 0.0, v.z)
+}
+
+#[test]
+fn head_and_hands_walk_plants_alternating_feet_and_carries_the_pelvis() {
+    use fba_control::direct::Legs;
+    let r = head_only_run(1.25, 4.0, Legs::FromHead);
+    assert_eq!(
+        r.planted.len(),
+        r.true_ankles.len(),
+        "estimator ran every frame"
+    );
+    // Landings: a foot going from swing to planted. They alternate, left and right.
+    let mut landings = Vec::new();
+    for (i, w) in r.planted.windows(2).enumerate() {
+        for (k, (was, is)) in w[0].iter().zip(&w[1]).enumerate() {
+            if !was && *is {
+                landings.push((i + 1, k));
+            }
+        }
+    }
+    assert!(landings.len() >= 5, "{landings:?}");
+    for w in landings.windows(2) {
+        assert_ne!(w[0].1, w[1].1, "feet alternate: {landings:?}");
+    }
+    // A planted foot stays put: over each stance (after the first second), the reconstructed
+    // ankle moves no more than its heel and toe roll allow.
+    for k in 0..2 {
+        let mut start: Option<usize> = None;
+        for i in 0..r.planted.len() {
+            let p = r.planted[i][k];
+            match (p, start) {
+                (true, None) => start = Some(i),
+                (false, Some(s)) => {
+                    if s >= 25 {
+                        let slide = (s + 1..i)
+                            .map(|j| {
+                                horizontal(r.got_ankles[j][k] - r.got_ankles[j - 1][k]).length()
+                            })
+                            .sum::<f64>();
+                        assert!(slide < 0.08, "foot {k} slid {slide:.3} m in {s}..{i}");
+                    }
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+    }
+    // The pelvis travels with the head: at the end it is within 15 cm of the true root.
+    let (t, g) = (r.true_root.last().unwrap(), r.got_root.last().unwrap());
+    let travelled = horizontal(*t - r.true_root[0]).length();
+    assert!(travelled > 4.0, "the walk went {travelled:.2} m");
+    assert!(horizontal(*t - *g).length() < 0.15, "root {g} vs {t}");
+    // Both feet travel with the body too: the last footprints are near the true feet.
+    for k in 0..2 {
+        let e = horizontal(r.true_ankles.last().unwrap()[k] - r.got_ankles.last().unwrap()[k]);
+        assert!(e.length() < 0.35, "foot {k} ends {:.2} m off", e.length());
+    }
+}
+
+#[test]
+fn the_leg_estimator_beats_standing_feet_on_a_captured_walk() {
+    use fba_control::direct::Legs;
+    use fba_control::direct::accuracy::reconstruct_with;
+    use fba_control::direct::synth::THREE;
+    let Some(path) = shared_clip("dataset-1_walk_normal_001.bvh") else {
+        return;
+    };
+    let bvh = fba_formats::read_bvh(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let r = fba_formats::retarget::bvh_to_bap(&bvh, &Default::default()).unwrap();
+    let joints: Vec<usize> = ["l_knee", "r_knee", "l_ankle", "r_ankle"]
+        .iter()
+        .map(|n| joint_index(n).unwrap())
+        .collect();
+    let synth = SynthOptions {
+        roles: THREE.to_vec(),
+        ..SynthOptions::default()
+    };
+    let run = |legs| {
+        reconstruct_with(
+            &r.skeleton,
+            &r.values,
+            r.fps,
+            &joints,
+            &synth,
+            IkOptions::default(),
+            legs,
+        )
+        .accuracy
+        .stats()
+    };
+    let (est, stand) = (run(Legs::FromHead), run(Legs::Standing));
+    println!("knees and ankles: estimator {est:?}\nstanding {stand:?}");
+    assert!(
+        est.mean_cm < stand.mean_cm - 2.0,
+        "estimator {:.2} cm, standing {:.2} cm",
+        est.mean_cm,
+        stand.mean_cm
+    );
+}
+
+#[test]
+fn a_still_head_stands_with_planted_feet() {
+    use fba_control::direct::Legs;
+    use fba_control::direct::legs::Gait;
+    let r = head_only_run(0.0, 1.5, Legs::FromHead);
+    assert!(
+        r.gaits.iter().all(|g| *g == Gait::Standing),
+        "{:?}",
+        r.gaits
+    );
+    assert!(r.planted.iter().all(|p| p[0] && p[1]));
+    let first = r.got_ankles[0];
+    for a in &r.got_ankles {
+        for k in 0..2 {
+            assert!((a[k] - first[k]).length() < 0.01, "foot {k} moved");
+            assert!(
+                (a[k] - r.true_ankles[0][k]).length() < 0.1,
+                "foot {k} off its place"
+            );
+        }
+    }
+}
+
+#[test]
+fn six_trackers_never_start_the_leg_estimator() {
+    let skel = Skeleton::hanim();
+    let mut ctl = DirectControl::new(skel.clone(), Calibration::identity(), IkOptions::default());
+    let g = goals_of(&skel, &zero(), &SIX);
+    let mut f = TrackerFrame::new(0.0);
+    for r in SIX {
+        let x = g[r.index()].unwrap();
+        f.set(
+            r,
+            Some(fba_control::direct::tracker::TrackerPose::new(
+                x.position, x.rotation,
+            )),
+        );
+    }
+    ctl.step(&f);
+    assert!(ctl.lower_body().is_none());
+}

@@ -98,6 +98,19 @@ pub fn reconstruct(
     synth: &super::synth::SynthOptions,
     ik: super::ik::IkOptions,
 ) -> Reconstruction {
+    reconstruct_with(skel, source, fps, joints, synth, ik, super::Legs::default())
+}
+
+/// [`reconstruct`] with the untracked legs driven as `legs` says.
+pub fn reconstruct_with(
+    skel: &Skeleton,
+    source: &[Box<Values>],
+    fps: f64,
+    joints: &[JointId],
+    synth: &super::synth::SynthOptions,
+    ik: super::ik::IkOptions,
+    legs: super::Legs,
+) -> Reconstruction {
     let s = super::synth::synthesize(skel, source, fps, synth);
     let cal = if s.calibration.is_empty() {
         super::calibrate::Calibration::identity()
@@ -110,7 +123,9 @@ pub fn reconstruct(
         )
         .unwrap_or_default()
     };
-    let mut ctl = super::DirectControl::new(skel.clone(), cal, ik).with_roles(&synth.roles);
+    let mut ctl = super::DirectControl::new(skel.clone(), cal, ik)
+        .with_roles(&synth.roles)
+        .with_legs(legs);
     let mut acc = Accuracy::new();
     let mut frames = Vec::with_capacity(source.len());
     let mut values = Vec::with_capacity(source.len());

@@ -8,6 +8,17 @@
 //! together frame by frame, holding a tracker through a short dropout. [`synth`] makes readings
 //! from a captured motion and [`accuracy`] measures how well the motion comes back.
 //!
+//! With no pelvis and no foot tracker (the headset-and-controllers case) the legs can come from
+//! [`legs`] ([`Legs::FromHead`], `fba track --legs from-head`): a strictly causal estimator (current and past
+//! readings only, no look-ahead) that follows the head's travel, counts steps from its vertical
+//! bob, tells the feet apart by the arm swing, plants the stance foot and swings the other to a
+//! footfall predicted with the gait engine's step relation, then gives pelvis and ankle goals to
+//! the IK as if trackers had measured them. The default, [`Legs::Standing`], keeps the IK's own
+//! fallback (pelvis below the head, feet below the hips): on the shared clips the estimator
+//! gains little with exact readings (9.24 → 9.18 cm mean joint error) and loses with 1 cm of
+//! noise (9.54 → 9.90 cm), which breaks its step detector (BENCHMARKS.md, *Direct control*). Any pelvis or foot goal in a frame turns the
+//! estimator off for that frame, so setups with those trackers are solved as before.
+//!
 //! ```
 //! use fba_control::direct::{DirectControl, calibrate::Calibration, ik::IkOptions};
 //! use fba_control::direct::tracker::{Role, TrackerFrame, TrackerPose};
@@ -29,6 +40,7 @@
 pub mod accuracy;
 pub mod calibrate;
 pub mod ik;
+pub mod legs;
 pub mod synth;
 pub mod tracker;
 pub mod vmc;
@@ -37,11 +49,24 @@ use calibrate::Calibration;
 use fba_body::skeleton::Skeleton;
 use fba_core::BapFrame;
 use ik::{Goals, Ik, IkOptions, JointGoal};
+use legs::{LegEstimator, LowerBody};
 use tracker::{NUM_ROLES, Role, TrackerFrame};
 
 /// How long a tracker that stopped reporting is held at its last goal before the solver treats
 /// it as absent, seconds.
 pub const DEFAULT_HOLD_S: f64 = 0.25;
+
+/// What drives the legs when no pelvis or foot tracker does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Legs {
+    /// In a frame with a head goal and no pelvis or foot goal (after holding),
+    /// [`legs::LegEstimator`] walks the legs after the head; otherwise trackers drive them.
+    FromHead,
+    /// The default, the IK's own fallback: the pelvis hangs below the head, the feet stand
+    /// below the hips.
+    #[default]
+    Standing,
+}
 
 /// Trackers → BAP frames, frame by frame.
 #[derive(Clone, Debug)]
@@ -53,11 +78,17 @@ pub struct DirectControl {
     last: [Option<(JointGoal, f64)>; NUM_ROLES],
     hold_s: f64,
     frames: u32,
+    legs: Legs,
+    estimator: LegEstimator,
+    /// The estimator ran on the previous frame (else it restarts).
+    estimating: bool,
+    lower: Option<LowerBody>,
 }
 
 impl DirectControl {
     /// A controller for the avatar `skel`.
     pub fn new(skel: Skeleton, calibration: Calibration, opts: IkOptions) -> DirectControl {
+        let estimator = LegEstimator::new(&skel, opts.ground_y);
         DirectControl {
             calibration,
             ik: Ik::new(skel, opts),
@@ -65,7 +96,23 @@ impl DirectControl {
             last: [None; NUM_ROLES],
             hold_s: DEFAULT_HOLD_S,
             frames: 0,
+            legs: Legs::default(),
+            estimator,
+            estimating: false,
+            lower: None,
         }
+    }
+
+    /// Chooses what drives untracked legs (default [`Legs::Standing`]).
+    pub fn with_legs(mut self, legs: Legs) -> DirectControl {
+        self.legs = legs;
+        self
+    }
+
+    /// The lower body the estimator gave the last frame (`None` when trackers drove it or the
+    /// estimator is off).
+    pub fn lower_body(&self) -> Option<&LowerBody> {
+        self.lower.as_ref()
     }
 
     /// Uses only these trackers.
@@ -117,6 +164,28 @@ impl DirectControl {
                     self.last[i] = None;
                 }
             }
+        }
+        self.lower = None;
+        let untracked = [Role::Pelvis, Role::LeftFoot, Role::RightFoot]
+            .iter()
+            .all(|r| goals[r.index()].is_none());
+        match goals[Role::Head.index()] {
+            Some(head) if self.legs == Legs::FromHead && untracked => {
+                if !self.estimating {
+                    self.estimator.reset();
+                }
+                let hands = [
+                    goals[Role::LeftHand.index()],
+                    goals[Role::RightHand.index()],
+                ];
+                let lb = self.estimator.update(f.time, &head, hands);
+                goals[Role::Pelvis.index()] = Some(lb.pelvis);
+                goals[Role::LeftFoot.index()] = Some(lb.feet[0]);
+                goals[Role::RightFoot.index()] = Some(lb.feet[1]);
+                self.lower = Some(lb);
+                self.estimating = true;
+            }
+            _ => self.estimating = false,
         }
         self.ik.solve(&goals);
         let out = self.ik.frame(self.frames);

@@ -47,6 +47,37 @@ pub fn cadence(v: f64, ht: f64) -> f64 {
     if l > 0.0 { v / l } else { 0.0 }
 }
 
+/// Double-support fraction of a step at speed `v` (m/s): shrinks as the walk gets faster.
+pub fn double_support(v: f64) -> f64 {
+    (0.3 - 0.08 * v).clamp(0.12, 0.3)
+}
+
+/// Heel-strike pitch of a landing foot (radians, toe up) at speed `v`, before style and stopping.
+pub fn heel_strike_pitch(v: f64) -> f64 {
+    0.2 * (v / 1.25).clamp(0.6, 1.3)
+}
+
+/// Toe-off pitch of a lifting foot (radians, heel up) at speed `v`, before style and stopping.
+pub fn toe_off_pitch(v: f64) -> f64 {
+    0.5 * (v / 1.25).clamp(0.5, 1.3)
+}
+
+/// Mid-swing foot clearance (m) at speed `v`, before style.
+pub fn swing_clearance(v: f64) -> f64 {
+    0.045 + 0.03 * (v / 1.25).min(1.0)
+}
+
+/// The swing foot's path at swing progress `u` ∈ [0, 1]: (share of the lift-to-landing
+/// travel done, share of the clearance raised). The foot leaves and meets the ground
+/// vertically: no horizontal travel in the first and last 12 % of the swing, so a toe near the
+/// ground does not skate; it lifts and sets down with zero vertical speed (no jerk of the knee).
+pub fn swing_profile(u: f64) -> (f64, f64) {
+    (
+        smoothstep((u - 0.12) / 0.8),
+        (std::f64::consts::PI * u).sin().powf(1.5),
+    )
+}
+
 /// A walking style, layered on the gait (0 = none, 1 = full).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Style {
@@ -327,7 +358,7 @@ impl Walk {
 
     /// Double-support fraction of a step: shrinks as the walk gets faster.
     fn double_support(v: f64) -> f64 {
-        (0.3 - 0.08 * v).clamp(0.12, 0.3)
+        double_support(v)
     }
 
     fn step_rate(&self, v: f64) -> f64 {
@@ -369,15 +400,11 @@ impl Walk {
     }
 
     fn heel_pitch(&self) -> f64 {
-        self.stop_fade()
-            * (0.2 * (self.speed / 1.25).clamp(0.6, 1.3))
-            * (1.0 - 0.3 * self.params.style.old)
+        self.stop_fade() * heel_strike_pitch(self.speed) * (1.0 - 0.3 * self.params.style.old)
     }
 
     fn toe_pitch(&self) -> f64 {
-        self.stop_fade()
-            * (0.5 * (self.speed / 1.25).clamp(0.5, 1.3))
-            * (1.0 - 0.3 * self.params.style.old)
+        self.stop_fade() * toe_off_pitch(self.speed) * (1.0 - 0.3 * self.params.style.old)
     }
 
     /// The pose of a flat foot at `f`, pitched by `pitch` about its toe (> 0, heel up) or its
@@ -546,14 +573,10 @@ impl Walk {
         } else if let (Some(lift), Some(land)) = (self.lift, self.landing) {
             let u = ((s - ds) / (1.0 - ds)).clamp(0.0, 1.0);
             let land_pose = self.foot_pose(sw, &land, -heel);
-            // The foot leaves and meets the ground vertically: no horizontal travel in the
-            // first and last 12 % of the swing, so a toe near the ground does not skate.
-            let e = smoothstep((u - 0.12) / 0.8);
+            let (e, rise) = swing_profile(u);
             let mut ankle = lift.ankle.lerp(land_pose.ankle, e);
-            let clearance =
-                (0.045 + 0.03 * (self.speed / 1.25).min(1.0)) * (1.0 - 0.2 * self.params.style.old);
-            // Lift and set down with zero vertical speed at both ends (no jerk of the knee).
-            ankle.y += clearance * (std::f64::consts::PI * u).sin().powf(1.5);
+            let clearance = swing_clearance(self.speed) * (1.0 - 0.2 * self.params.style.old);
+            ankle.y += clearance * rise;
             let yaw0 = self.feet[sw].yaw;
             let yaw = yaw0 + wrap(land.yaw - yaw0) * e;
             let pitch = toe + (-heel - toe) * smoothstep(u);
