@@ -376,7 +376,9 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
     let plain = EncoderConfig {
         bap_quant: quant,
         frame_rate: fps,
-        intra_period: None, // one second of frames
+        // One second of frames, spelled out: `None` now means the encoder's own spacing
+        // (DEFAULT_INTRA_SECONDS), which is not the linear reference.
+        intra_period: Some(fps.ceil().max(1.0) as u32),
         plane_start_codes: true,
         skip_unchanged: false,
         mask: Some(animated),

@@ -391,7 +391,10 @@ fn low_delay_encoding_writes_an_intra_plane_every_second() {
         let out = fba(&["inspect", out_path.to_str().unwrap(), "--json"]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["frames"], 100, "{extra:?}");
-        assert!(v["intra_planes"].as_u64().unwrap() >= 4, "{extra:?}: {v}");
+        // 4 s of motion: an intra plane a second at a fixed quantiser, one every 2 s with a
+        // rate (RATE_PERIOD_SECONDS; the first period is a quarter long).
+        let least = if extra.is_empty() { 4 } else { 2 };
+        assert!(v["intra_planes"].as_u64().unwrap() >= least, "{extra:?}: {v}");
     }
     let out = fba(&[
         "encode",

@@ -178,7 +178,9 @@ fn corpus_json_has_every_method_per_clip_and_in_total() {
         let masked = f(of("paper_masked_f32"), "bytes");
         assert!(masked <= f(raw, "bytes") + 3.0 * f(raw, "frames"));
         assert!(masked >= 3.0 * f(raw, "frames"));
-        // fba's default is `fba encode --quant Q`, and at this input the linear reference too.
+        // fba's default is `fba encode --quant Q` (intra planes every DEFAULT_INTRA_SECONDS); the
+        // linear reference has one every second, so on these clips (longer than a second) it is
+        // larger.
         let fba_path = dir.join(format!("{}.fba", name.replace(['/', '\\'], "_")));
         let enc = fba(&[
             "encode",
@@ -190,8 +192,8 @@ fn corpus_json_has_every_method_per_clip_and_in_total() {
         ]);
         assert!(enc.status.success(), "{}", text(&enc.stderr));
         let size = std::fs::metadata(&fba_path).unwrap().len() as f64;
-        assert_eq!(f(of("plain_mpeg4"), "bytes"), size);
         assert_eq!(f(of("fba_default"), "bytes"), size);
+        assert!(f(of("plain_mpeg4"), "bytes") > size, "{name}: more than a second long");
         assert_eq!(
             f(of("fba_default"), "bytes"),
             f(of(&format!("fba_q{quant}")), "bytes")
