@@ -394,7 +394,10 @@ fn low_delay_encoding_writes_an_intra_plane_every_second() {
         // 4 s of motion: an intra plane a second at a fixed quantiser, one every 2 s with a
         // rate (RATE_PERIOD_SECONDS; the first period is a quarter long).
         let least = if extra.is_empty() { 4 } else { 2 };
-        assert!(v["intra_planes"].as_u64().unwrap() >= least, "{extra:?}: {v}");
+        assert!(
+            v["intra_planes"].as_u64().unwrap() >= least,
+            "{extra:?}: {v}"
+        );
     }
     let out = fba(&[
         "encode",

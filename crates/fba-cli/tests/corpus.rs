@@ -193,7 +193,10 @@ fn corpus_json_has_every_method_per_clip_and_in_total() {
         assert!(enc.status.success(), "{}", text(&enc.stderr));
         let size = std::fs::metadata(&fba_path).unwrap().len() as f64;
         assert_eq!(f(of("fba_default"), "bytes"), size);
-        assert!(f(of("plain_mpeg4"), "bytes") > size, "{name}: more than a second long");
+        assert!(
+            f(of("plain_mpeg4"), "bytes") > size,
+            "{name}: more than a second long"
+        );
         assert_eq!(
             f(of("fba_default"), "bytes"),
             f(of(&format!("fba_q{quant}")), "bytes")

@@ -63,6 +63,9 @@ struct LivePeriod {
     len: usize,
     /// Rate control below `bap_quant` 31: code every `k`-th frame, repeat the others.
     k: usize,
+    /// Rate control: a P plane had to repeat its frame for the window's cap: the quantiser is
+    /// too fine for this motion, so the period ends as soon as an intra plane fits.
+    starved: bool,
 }
 
 /// The last P plane written, while a start code after it could still make it a hazard.
@@ -90,6 +93,8 @@ pub(super) struct LiveState {
     correction: f64,
     /// Where the open period began (absolute bit position).
     period_start: u64,
+    /// Rate control: the bits the open period was planned to take, its intra plane included.
+    period_plan: f64,
     /// Per BAP (by index), how much wider than the history says its P range is made: doubled
     /// when the motion outgrows it, easing back at every period.
     boost: Vec<f64>,
@@ -110,6 +115,7 @@ impl Default for LiveState {
             started: false,
             correction: RANGE_MARGIN_COST,
             period_start: 0,
+            period_plan: f64::INFINITY,
             boost: vec![1.0; fba_core::NUM_BAPS + 1],
             window: VecDeque::new(),
             last_intra_bits: None,
@@ -148,6 +154,16 @@ const RATE_HEADROOM: f64 = 0.92;
 
 /// Rate control: a new intra plane is expected to cost this much more than the last one.
 const INTRA_ESTIMATE_MARGIN: f64 = 1.2;
+
+/// Rate control: savings of earlier periods carried into a period's budget, as a share of it
+/// (measured on the corpus at 2–8 kbit/s: a whole period's carry let the plan outgrow the
+/// window cap; 0.1 lowered p99 at 8 kbit/s from 2.29 to 1.88 cm).
+const LIVE_CARRY: f64 = 0.1;
+
+/// Rate control: a period already repeating frames for the window cap that spends this many
+/// times faster than planned ends at the next intra plane that fits (its P planes leave room
+/// for it meanwhile).
+const REPLAN_OVERSPEND: f64 = 1.5;
 
 /// Rate control: the window over which the rate is held (EVALUATION.md and issue 4: every
 /// 2-second window within ±10 % of the target), seconds.
@@ -236,7 +252,10 @@ impl Encoder {
             Some(p) => {
                 let same = p.source == *f.mask();
                 (
-                    p.frames >= p.len || !same || self.left_out_moves(p, f),
+                    p.frames >= p.len
+                        || !same
+                        || self.left_out_moves(p, f)
+                        || self.live_overspends(p),
                     same,
                 )
             }
@@ -260,6 +279,19 @@ impl Encoder {
         } else {
             self.live_p(f, force)
         }
+    }
+
+    /// Rate control: whether the open period, already repeating frames for the window's cap,
+    /// spends [`REPLAN_OVERSPEND`] times faster than planned (the motion changed: a gesture
+    /// after a still moment), so that it should end and the quantiser be chosen again from
+    /// what the history now holds.
+    fn live_overspends(&self, p: &LivePeriod) -> bool {
+        if self.cfg.target_kbps.is_none() || !self.live.period_plan.is_finite() {
+            return false;
+        }
+        let spent = (self.abs_pos() - self.live.period_start) as f64;
+        p.starved
+            && spent > REPLAN_OVERSPEND * self.live.period_plan * p.frames as f64 / p.len as f64
     }
 
     /// Whether a BAP the period leaves out has moved beyond its budget from what the decoder
@@ -449,6 +481,17 @@ impl Encoder {
         let spent = self.abs_pos() - start;
         self.live.last_intra_bits = Some(spent);
         self.spend(spent);
+        // A first intra plane that takes more than a quarter of the window (many BAPs at a low
+        // rate) is not followed by another one so soon: the first period is a whole one.
+        let len = match self.cfg.target_kbps {
+            Some(k)
+                if len < self.period
+                    && spent as f64 > WINDOW_CAP * k * 1000.0 * RATE_WINDOW_S / 4.0 =>
+            {
+                self.period
+            }
+            _ => len,
+        };
         for t in &tracks {
             let out = t.rec + self.placement.offset(t.id) - t.delta;
             self.decoded[t.id.index() as usize] = Some(out);
@@ -466,6 +509,7 @@ impl Encoder {
             frames: 1,
             len,
             k,
+            starved: false,
         });
         self.live.last_p = None;
         Ok(())
@@ -558,7 +602,7 @@ impl Encoder {
         let (mut bits, mut hazard) = self.write_live_p(&levels);
         let mut room = self.window_room();
         if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.live.last_intra_bits)
-            && p.frames > p.len + self.period
+            && (p.frames > p.len + self.period || self.live_overspends(p))
         {
             // An intra plane has waited a whole period for room: P planes leave it that room
             // as the window slides on (holding BAPs, or repeating frames, for a few frames).
@@ -576,6 +620,9 @@ impl Encoder {
                     self.report.window_holds += n as u64;
                 }
                 None => {
+                    if let Some(p) = self.live.period.as_mut() {
+                        p.starved = true;
+                    }
                     self.pending_skip += 1;
                     self.report.skipped_frames += 1;
                     self.report.window_skips += 1;
@@ -722,7 +769,9 @@ impl Encoder {
         // Plan below the target (RATE_HEADROOM): the next period moves like the last one only
         // roughly, and a window over its cap costs repeated frames.
         let share = RATE_HEADROOM * kbps * 1000.0 * len as f64 / self.cfg.frame_rate;
-        let budget = (share + self.bucket.clamp(-share, share)).max(0.0);
+        // Overspending is paid back within a period; savings carry only LIVE_CARRY of one (a
+        // window cannot spend them: it is capped).
+        let budget = (share + self.bucket.clamp(-share, LIVE_CARRY * share)).max(0.0);
         let history: Vec<BapFrame> = self.live.history.iter().cloned().collect();
         let mut strays = self.strays(f.mask(), &history);
         if history.len() < self.period {
@@ -766,7 +815,16 @@ impl Encoder {
             let re = (8 * bytes.len() as u64).saturating_sub(base) as f64;
             let actual = (self.abs_pos() - self.live.period_start) as f64;
             if re > 0.0 {
-                let ratio = (actual / re).clamp(0.8, 2.0);
+                let mut ratio = (actual / re).clamp(0.8, 2.0);
+                if p.starved && self.live.period_plan.is_finite() && p.len > 0 {
+                    // A period that ran out of room was mispredicted, not just dearer: take
+                    // what it cost over what it was planned to cost as well.
+                    let planned = self.live.period_plan * p.frames as f64 / p.len as f64;
+                    if planned > 0.0 {
+                        let fc = (actual / planned * self.live.correction).clamp(0.8, 4.0);
+                        ratio = ratio.max(fc);
+                    }
+                }
                 self.live.correction = 0.5 * self.live.correction + 0.5 * ratio;
             }
         }
@@ -777,6 +835,7 @@ impl Encoder {
             // eighth of a full period's share (the first period is short, the rest follows;
             // an intra plane costs about the same at every quantiser, its P planes do not).
             let full = kbps * 1000.0 * self.period as f64 / self.cfg.frame_rate;
+            self.live.period_plan = budget;
             for q in 1..=MAX_BAP_QUANT {
                 let mut c = scratch_cfg.clone();
                 c.bap_quant = q;
@@ -805,10 +864,26 @@ impl Encoder {
             };
             let intra = bits(&frames[..1])?;
             let all = bits(&frames)?;
-            Ok(correction * (intra + (all - intra).max(0.0) * p_scale))
+            // The P planes at the rate of the whole history or of its last quarter, whichever
+            // is dearer: a gesture that has just begun after a still moment costs more than the
+            // history's average says.
+            let mut p_bits = (all - intra).max(0.0) * p_scale;
+            {
+                let n = frames.len();
+                let r = (n / 4).max(2).min(n);
+                if r >= 2 && r < n {
+                    let recent = &frames[n - r..];
+                    let ri = bits(&recent[..1])?;
+                    let ra = bits(recent)?;
+                    let rs = (len.max(1) - 1) as f64 / (r - 1) as f64;
+                    p_bits = p_bits.max((ra - ri).max(0.0) * rs);
+                }
+            }
+            Ok(correction * (intra + p_bits))
         };
         let start = self.last_rate_quant.clamp(1, MAX_BAP_QUANT);
         let choice = rate_choice(&self.cfg, start, budget, &strays, &mut price)?;
+        self.live.period_plan = price(choice.0, choice.1, &choice.2)?;
         Ok(choice)
     }
 }
