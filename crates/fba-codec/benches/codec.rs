@@ -2,7 +2,7 @@
 //!
 //! The built-in demo motion (`fba_core::demo`), 10 s at 25 fps (250 frames), for the full body
 //! (186 BAPs) and the 66-BAP subset (about a 22-joint capture skeleton), encoded with the default
-//! [`EncoderConfig`] (`bap_quant` 2, one intra plane per second) unless a variant says otherwise.
+//! [`EncoderConfig`] (`bap_quant` 2, an intra plane every `DEFAULT_INTRA_SECONDS`) unless a variant says otherwise.
 //!
 //! * `decode/*`: [`StreamingDecoder`] fed the whole stream at once, looping on `update` until
 //!   [`Decoded::End`], reading each frame by reference (no clone). Throughput is in frames.
