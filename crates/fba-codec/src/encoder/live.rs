@@ -14,10 +14,13 @@
 //!   the history is priced at candidate quantisers with a scratch encoder (encode, count, drop),
 //!   on the assumption that the next period moves like the last one, times a correction (what
 //!   the last period really cost against its own frames priced the same way: the cost of the
-//!   live ranges' margins), planned at [`RATE_HEADROOM`] of the target. The first period is a
-//!   quarter of the usual length so that a history exists soon; until a whole period has been
-//!   seen no BAP is left out. A BAP left out as still that starts to move starts a new intra
-//!   plane (a change of motion).
+//!   live ranges' margins), planned at [`RATE_HEADROOM`] of the target; the P planes are priced
+//!   at the dearer of the whole history's rate and its last quarter's (a gesture that has just
+//!   begun). The first period is a quarter of the usual length so that a history exists soon
+//!   (a whole one when its intra plane takes more than a quarter of the rate window); until a
+//!   whole period has been seen no BAP is left out. A BAP left out as still that starts to move
+//!   starts a new intra plane (a change of motion), and so does a period that, already
+//!   repeating frames for the window, spends [`REPLAN_OVERSPEND`] times its plan.
 //! * the rate window: no [`RATE_WINDOW_S`] window of output takes more than [`WINDOW_CAP`]
 //!   times the target. A P plane that would go over holds its cheapest BAPs (level 0: the
 //!   smallest lever-arm-weighted motion first) until it fits, or repeats the last frame; an
@@ -599,13 +602,14 @@ impl Encoder {
         let start = self.abs_pos();
         let before = (self.pending_skip, self.bucket);
         let rel = start - self.live.taken_bits;
-        let (mut bits, mut hazard) = self.write_live_p(&levels);
+        let (bits, mut hazard) = self.write_live_p(&levels);
         let mut room = self.window_room();
         if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.live.last_intra_bits)
             && (p.frames > p.len + self.period || self.live_overspends(p))
         {
-            // An intra plane has waited a whole period for room: P planes leave it that room
-            // as the window slides on (holding BAPs, or repeating frames, for a few frames).
+            // An intra plane has waited a whole period for room, or the period ends for
+            // overspending: P planes leave it that room as the window slides on (holding
+            // BAPs, or repeating frames, for a few frames).
             room -= INTRA_ESTIMATE_MARGIN * intra as f64;
         }
         if !force && bits as f64 > room {
@@ -616,7 +620,7 @@ impl Encoder {
             match self.live_degrade(&levels, room) {
                 Some((n, held)) => {
                     levels = held;
-                    (bits, hazard) = self.write_live_p(&levels);
+                    hazard = self.write_live_p(&levels).1;
                     self.report.window_holds += n as u64;
                 }
                 None => {
@@ -630,7 +634,6 @@ impl Encoder {
                 }
             }
         }
-        let _ = bits;
         if emulates_start_code(&self.w, rel) {
             self.w.truncate(rel);
             self.report.start_code_guard_intra += 1;
