@@ -4,7 +4,7 @@
 //! stream are not byte-aligned: a P plane starts wherever the previous plane's arithmetic
 //! segment ended. So a plane travels as a *bit string* ([`PlaneBits`]): its bits, left-aligned,
 //! and their count. [`PlaneSplitter`] finds the planes of a stream with the decoder's own
-//! [`PlaneInfo`] (push bytes in, planes out, the same however the bytes are chunked);
+//! [`PlaneInfo`](crate::PlaneInfo) (push bytes in, planes out, the same however the bytes are chunked);
 //! [`StreamAssembler`] appends planes into a stream again.
 //!
 //! The one place where bits are not copied verbatim is a plane that begins with a start code

@@ -1,5 +1,5 @@
 //! The three code tables of segment mode, built once from the generated code lengths
-//! ([`super::code_lengths`]): DC of intra segments, DC differences of inter segments, and the
+//! (`code_lengths` in the parent module): DC of intra segments, DC differences of inter segments, and the
 //! (run, size) / end_of_segment symbols of the ACs (DECISIONS §7; `docs/COMPLIANCE.md`
 //! *Segment mode*).
 
