@@ -101,6 +101,15 @@ fn main() -> anyhow::Result<()> {
             Legs::FromHead,
         ),
         (
+            "3 trackers, 1 cm noise, legs standing (no estimator)",
+            SynthOptions {
+                roles: THREE.to_vec(),
+                ..noise(1.0)
+            },
+            false,
+            Legs::Standing,
+        ),
+        (
             "6 trackers, mounts slipped 2 cm / 5° after calibration",
             SynthOptions {
                 slip_m: 0.02,

@@ -623,3 +623,77 @@ fn six_trackers_never_start_the_leg_estimator() {
     ctl.step(&f);
     assert!(ctl.lower_body().is_none());
 }
+
+/// Angle BAPs that jump by more than 0.3 rad from one frame to the next in the reconstruction
+/// of `source` (the demo motion's BAPs, `fps`) by six synthetic trackers through
+/// [`DirectControl`], as `fba world`'s tracked avatar drives it, but never in `source`: the
+/// names with their counts, and the total.
+fn pops_the_source_lacks(source: &[Box<Values>], fps: f64) -> (Vec<String>, usize) {
+    use fba_body::axes::{Motion, motion};
+    const POP: f64 = 0.3 / 1e-5; // BAP units per frame
+    let skel = Skeleton::hanim();
+    let opts = SynthOptions::default();
+    let s = synthesize(&skel, source, fps, &opts);
+    let cal = Calibration::from_pose(&skel, opts.calibration_pose, &s.calibration, Some(1.0))
+        .unwrap_or_default();
+    let mut ctl = DirectControl::new(skel, cal, IkOptions::default()).with_roles(&opts.roles);
+    let mut got: Vec<Box<Values>> = Vec::new();
+    for (i, r) in s.frames.iter().enumerate() {
+        let mut r = r.clone();
+        r.time = i as f64 / fps;
+        ctl.step(&r);
+        got.push(Box::new(*ctl.ik().values()));
+    }
+    let (mut names, mut total) = (Vec::new(), 0);
+    for b in (1..=NUM_BAPS as u16).filter_map(BapId::new) {
+        if !matches!(motion(b), Motion::Rotation(_)) {
+            continue;
+        }
+        let i = b.index() as usize;
+        let jumps = |v: &[Box<Values>]| {
+            v.windows(2)
+                .filter(|w| (w[1][i] - w[0][i]).abs() > POP)
+                .count()
+        };
+        let n = jumps(&got);
+        if jumps(source) == 0 && n > 0 {
+            names.push(format!("{} ×{n}", b.info().name));
+            total += n;
+        }
+    }
+    (names, total)
+}
+
+/// Regression (the IK's pops): the built-in demo motion read by six synthetic trackers, as
+/// `fba world`'s tracked avatar does, came back with angle BAPs flipping by more than 0.3 rad
+/// from one frame to the next where the source never does — twists and swivels, 165 times in
+/// 12 s — because each limb was solved afresh every frame. Each limb now prefers the solution
+/// nearest its previous answer; what is left (45) is where the held solution cannot meet the
+/// goals within the joint limits (the demo bends knees and elbows backwards past them), and the
+/// goals decide. The gentler motion at half amplitude went from 30 pops to 2.
+#[test]
+fn direct_control_has_no_pops_the_source_lacks() {
+    use fba_control::direct::accuracy::frame_values;
+    use fba_core::demo::{DemoBody, demo_motion};
+    let fps = 25.0;
+    let demo = frame_values(&demo_motion(DemoBody::Subset66, 300, fps));
+    let (names, total) = pops_the_source_lacks(&demo, fps);
+    println!("demo: {total} pops {names:?}");
+    assert!(total <= 60, "{total} pops (was 165): {names:?}");
+    // At half amplitude (root travel kept) the limbs stay within reach of one family.
+    let gentle: Vec<Box<Values>> = demo
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            for (i, x) in v.iter_mut().enumerate() {
+                if !(181..=186).contains(&i) {
+                    *x *= 0.5;
+                }
+            }
+            v
+        })
+        .collect();
+    let (names, total) = pops_the_source_lacks(&gentle, fps);
+    println!("half amplitude: {total} pops {names:?}");
+    assert!(total <= 4, "{total} pops (was 30): {names:?}");
+}

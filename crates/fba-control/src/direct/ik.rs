@@ -20,6 +20,19 @@
 //!    weakly on the middle joint and the twists pulled weakly toward zero: the one redundant
 //!    degree of a limb (the swivel) is settled by the hint, not by chance. An untracked foot
 //!    stands on the ground below its hip, facing the pelvis' heading; an untracked hand hangs.
+//! 4. **Temporal coherence** of each limb ([`Ik::solve`] keeps the previous frame's answer):
+//!    the seed of step 3 knows nothing of the previous frame, and near a straight limb, or
+//!    where the goals cannot all be met, the same goals have several nearly equal solutions
+//!    (the twist at the hip or at the ankle, the elbow swung to one side or the other). Solved
+//!    afresh, the answer hopped between them — angle BAPs jumping by more than 0.3 rad in a
+//!    frame where the motion was smooth, twists no joint centre shows but a mesh does. So the
+//!    previous answer is also solved toward the same goals, the tracked ones weighted higher,
+//!    pulled toward itself (`TEMPORAL_WEIGHT`), and kept unless the fresh solution, its
+//!    change priced at the same weight, is cheaper; a switch is spread over frames of at most
+//!    `MAX_SWITCH_STEP` per BAP where the goals can be met on the way. Where the held
+//!    solution cannot meet the tracked goals (`REACH_TOLERANCE`) the goals decide and the
+//!    fresh solution is taken whole: exact readings stay exact, and such a frame can still
+//!    jump.
 //!
 //! Every BAP the solver sets is kept inside [`limit`] (the hinges cannot bend backwards) by
 //! projection after each step, so a target out of reach stretches the limb toward it instead of
@@ -340,6 +353,12 @@ pub struct Ik {
     skel: Skeleton,
     opts: IkOptions,
     v: Box<Values>,
+    /// The previous frame's answer: the warm start of each limb's second candidate.
+    prev: Box<Values>,
+    /// Tracker roles that had a goal in the previous frame (all false before the first).
+    prev_goals: [bool; NUM_ROLES],
+    /// A frame has been solved (there is a previous answer).
+    solved: bool,
     rot: Vec<DMat3>,
     pos: Vec<DVec3>,
     driven: BapMask,
@@ -418,6 +437,9 @@ impl Ik {
             skel,
             opts,
             v: Box::new([0.0; NUM_BAPS + 1]),
+            prev: Box::new([0.0; NUM_BAPS + 1]),
+            prev_goals: [false; NUM_ROLES],
+            solved: false,
             rot: vec![DMat3::IDENTITY; NUM_JOINTS],
             pos: vec![DVec3::ZERO; NUM_JOINTS],
             driven,
@@ -487,6 +509,7 @@ impl Ik {
 
     /// Solves one frame. Roles without a goal fall back as the module docs say.
     pub fn solve(&mut self, goals: &Goals) -> &Values {
+        self.prev.copy_from_slice(&self.v[..]);
         let head = goals[Role::Head.index()];
         // 1. Root.
         let root_goal = goals[Role::Pelvis.index()].or_else(|| {
@@ -527,6 +550,8 @@ impl Ik {
             self.solve_leg(&s, goals, yaw);
         }
         self.fk_all();
+        self.prev_goals = goals.map(|g| g.is_some());
+        self.solved = true;
         &self.v
     }
 
@@ -602,14 +627,17 @@ impl Ik {
         self.limb(
             [s.shoulder, s.elbow, s.wrist],
             &hand,
-            pole,
-            if elbow_goal.is_some() {
-                MID_TRACKER_WEIGHT
-            } else {
-                POLE_WEIGHT
-            },
+            (
+                pole,
+                if elbow_goal.is_some() {
+                    MID_TRACKER_WEIGHT
+                } else {
+                    POLE_WEIGHT
+                },
+            ),
             unknowns,
             priors,
+            self.solved && self.prev_goals[s.hand.index()],
         );
     }
 
@@ -646,26 +674,31 @@ impl Ik {
         self.limb(
             [s.hip, s.knee, s.ankle],
             &foot,
-            pole,
-            if knee_goal.is_some() {
-                MID_TRACKER_WEIGHT
-            } else {
-                POLE_WEIGHT
-            },
+            (
+                pole,
+                if knee_goal.is_some() {
+                    MID_TRACKER_WEIGHT
+                } else {
+                    POLE_WEIGHT
+                },
+            ),
             Vec::new(),
             Vec::new(),
+            self.solved,
         );
     }
 
-    /// A limb `[upper, middle, end]`: analytic seed, then the joint solve.
+    /// A limb `[upper, middle, end]`: analytic seed, then the joint solve, the middle joint
+    /// pulled toward the pole's side by `(pole, weight)`; `coherent` (there is a previous
+    /// answer for this limb): then [`Self::cohere`].
     fn limb(
         &mut self,
         [u, m, e]: [JointId; 3],
         goal: &JointGoal,
-        pole: DVec3,
-        pole_weight: f64,
+        (pole, pole_weight): (DVec3, f64),
         mut unknowns: Vec<BapId>,
         mut priors: Vec<(BapId, f64, f64)>,
+        coherent: bool,
     ) {
         for jj in [u, m, e] {
             for b in rotation_baps(jj) {
@@ -698,7 +731,107 @@ impl Ik {
             Goal::Rotation(e, goal.rotation, 0.3),
             Goal::Position(m, tb.mid, pole_weight),
         ];
-        self.refine_once(&unknowns, &goals, &priors, 30);
+        let fresh_cost = self.refine_once(&unknowns, &goals, &priors, 30);
+        if coherent {
+            self.cohere(&unknowns, &goals, &priors, fresh_cost);
+        }
+    }
+
+    /// Keeps a limb temporally coherent. The fresh solution (in the values, of goal cost
+    /// `fresh_cost`) came from a seed that knows nothing of the previous frame; near a
+    /// straight limb, or where the goals cannot all be met, the optimum of the same goals can
+    /// sit in another solution family from one frame to the next (the twist moved from the
+    /// hip to the ankle, the elbow swung to the other side). So the previous frame's answer is
+    /// also solved toward the same goals, the tracked ones [`FIRM`]er, pulled toward itself
+    /// by [`TEMPORAL_WEIGHT`]: what the trackers fix is met, what they leave open stays put.
+    /// It is kept unless the fresh solution, its change from the previous frame priced at the
+    /// same weight, costs less. A switch to the fresh solution moves no BAP more than
+    /// [`MAX_SWITCH_STEP`] in one frame when the goals can be met part of the way there;
+    /// when the held solution misses a tracked position by more than [`REACH_TOLERANCE`]
+    /// beyond the fresh one and no partial step meets them, the goals decide: the fresh
+    /// solution is taken whole (no lag where the goal is plain).
+    fn cohere(
+        &mut self,
+        unknowns: &[BapId],
+        goals: &[Goal],
+        priors: &[(BapId, f64, f64)],
+        fresh_cost: f64,
+    ) {
+        let at = |b: &BapId| b.index() as usize;
+        let fresh: Vec<f64> = unknowns.iter().map(|b| self.v[at(b)]).collect();
+        let prev: Vec<f64> = unknowns.iter().map(|b| self.prev[at(b)]).collect();
+        let fresh_miss = self.miss(goals);
+        let firm: Vec<Goal> = goals
+            .iter()
+            .map(|g| match *g {
+                Goal::Position(j, t, w) if w >= MID_TRACKER_WEIGHT => {
+                    Goal::Position(j, t, w * FIRM)
+                }
+                Goal::Rotation(j, t, w) => Goal::Rotation(j, t, w * FIRM),
+                g => g,
+            })
+            .collect();
+        let price = |v: &[f64]| -> f64 {
+            v.iter()
+                .zip(&prev)
+                .map(|(x, p)| ((x - p) * RAD_PER_UNIT * TEMPORAL_WEIGHT).powi(2))
+                .sum()
+        };
+        // The held candidate.
+        let mut held = priors.to_vec();
+        for (b, p) in unknowns.iter().zip(&prev) {
+            self.v[at(b)] = *p;
+            held.push((*b, *p, TEMPORAL_WEIGHT));
+        }
+        self.fk_all();
+        self.refine_once(unknowns, &firm, &held, 30);
+        let kept: Vec<f64> = unknowns.iter().map(|b| self.v[at(b)]).collect();
+        // Its cost on the fresh solve's terms (no iterations: evaluation only).
+        let held_cost = self.refine_once(unknowns, goals, priors, 0) + price(&kept);
+        let held_misses = self.miss(goals) > fresh_miss + REACH_TOLERANCE;
+        if !held_misses && held_cost <= fresh_cost + price(&fresh) {
+            return;
+        }
+        // Toward the fresh solution.
+        let step = fresh
+            .iter()
+            .zip(&prev)
+            .map(|(x, p)| (x - p).abs())
+            .fold(0.0, f64::max)
+            * RAD_PER_UNIT;
+        if step > MAX_SWITCH_STEP {
+            let f = MAX_SWITCH_STEP / step;
+            let mut toward = priors.to_vec();
+            for ((b, x), p) in unknowns.iter().zip(&fresh).zip(&prev) {
+                let y = clamp_bap(*b, p + (x - p) * f);
+                self.v[at(b)] = y;
+                toward.push((*b, y, TEMPORAL_WEIGHT));
+            }
+            self.fk_all();
+            // Part of the way there, the goals met again from that point.
+            self.refine_once(unknowns, &firm, &toward, 30);
+            if self.miss(goals) <= fresh_miss + REACH_TOLERANCE {
+                return;
+            }
+        }
+        for (b, x) in unknowns.iter().zip(&fresh) {
+            self.v[at(b)] = *x;
+        }
+        self.fk_all();
+    }
+
+    /// How far the current pose is from the tracked positions among `goals` (the limb's end,
+    /// a middle-joint tracker; not the pole's hint), metres: the largest miss.
+    fn miss(&self, goals: &[Goal]) -> f64 {
+        goals
+            .iter()
+            .filter_map(|g| match *g {
+                Goal::Position(j, t, w) if w >= MID_TRACKER_WEIGHT => {
+                    Some((self.pos[j] - t).length())
+                }
+                _ => None,
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Turns joint `jj` (its own BAPs) so that the bone to its child `child` points at `target`.
@@ -744,10 +877,10 @@ impl Ik {
         goals: &[Goal],
         priors: &[(BapId, f64, f64)],
         iters: usize,
-    ) {
+    ) -> f64 {
         let n = unknowns.len();
         if n == 0 {
-            return;
+            return 0.0;
         }
         let joints_of: Vec<JointId> = unknowns
             .iter()
@@ -859,6 +992,7 @@ impl Ik {
         }
         self.v = v;
         self.fk_all();
+        c
     }
 }
 
@@ -882,6 +1016,23 @@ fn prior_weight(b: BapId) -> f64 {
 /// Weight of the pole hint on the middle joint when no elbow or knee tracker gives it (per
 /// metre): enough to pick the side, too little to pull the end off its goal.
 const POLE_WEIGHT: f64 = 0.03;
+/// Pull of a limb's previous answer on its held candidate, and price of the fresh candidate's
+/// change from it (per radian, in metres of goal error): against the pole hint (0.03 per metre)
+/// and the twist priors it holds the swivel and the twist split; against the tracked goals,
+/// weighted [`FIRM`]er, it holds nothing they fix. Chosen on the demo motion and the shared
+/// captures (BENCHMARKS.md, *Direct control*): 0.01 leaves more pops, 1 gets stuck.
+const TEMPORAL_WEIGHT: f64 = 0.2;
+/// How much more the tracked goals (a limb's end, a middle-joint tracker) weigh in the held
+/// candidate's solve than in the fresh one's.
+const FIRM: f64 = 10.0;
+/// The most a switch to another solution family moves any BAP of a limb in one frame,
+/// radians: just under the 0.3 rad/frame a viewer sees as a pop
+/// (`direct_control_has_no_pops_the_source_lacks` in tests/direct.rs).
+const MAX_SWITCH_STEP: f64 = 0.29;
+/// How much farther than the fresh solution the held one may miss a tracked position and
+/// still count as meeting the goals as well, metres: past it the goals decide, not the
+/// previous frame, and the fresh solution is taken whole (no lag where the goal is plain).
+const REACH_TOLERANCE: f64 = 5e-4;
 /// Weight of an elbow or knee tracker on the middle joint.
 const MID_TRACKER_WEIGHT: f64 = 0.5;
 

@@ -15,8 +15,8 @@
 //! footfall predicted with the gait engine's step relation, then gives pelvis and ankle goals to
 //! the IK as if trackers had measured them. The default, [`Legs::Standing`], keeps the IK's own
 //! fallback (pelvis below the head, feet below the hips): on the shared clips the estimator
-//! gains little with exact readings (9.24 → 9.18 cm mean joint error) and loses with 1 cm of
-//! noise (9.54 → 9.90 cm), which breaks its step detector (BENCHMARKS.md, *Direct control*). Any pelvis or foot goal in a frame turns the
+//! gains little with exact readings (9.03 → 8.98 cm mean joint error) and loses with 1 cm of
+//! noise (9.34 → 9.71 cm), which breaks its step detector (BENCHMARKS.md, *Direct control*). Any pelvis or foot goal in a frame turns the
 //! estimator off for that frame, so setups with those trackers are solved as before.
 //!
 //! ```
