@@ -143,16 +143,8 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
         max = max.max(e.max_cm);
         if let Some(k) = cfg.target_kbps {
             // Every 2-s window by emission time (bytes emitted while its frames were pushed).
-            let w = (2.0 * c.fps).round() as usize;
-            if sizes.len() > w {
-                let mut s: usize = sizes[..w].iter().sum();
-                let mut hi = s;
-                for i in w..sizes.len() {
-                    s += sizes[i];
-                    s -= sizes[i - w];
-                    hi = hi.max(s);
-                }
-                let r = 8.0 * hi as f64 / 2.0 / 1000.0 / k;
+            if sizes.len() > (2.0 * c.fps).round() as usize {
+                let r = fba_codec::worst_window_kbps(&sizes, c.fps, 2.0) / k;
                 if debug {
                     eprintln!("  worst 2-s window {r:.2} x target");
                 }

@@ -57,13 +57,7 @@ fn a_chatting_actor_keeps_its_windows_and_its_gestures_at_6_kbps() {
     out.extend(enc.finish().unwrap().0);
     let back = decode(&out).unwrap();
     assert_eq!(back.frames.len(), frames.len());
-    let w = (2.0 * fps) as usize;
-    let worst = sizes
-        .windows(w)
-        .map(|s| s.iter().sum::<usize>())
-        .max()
-        .unwrap();
-    let ratio = 8.0 * worst as f64 / 2.0 / 1000.0 / target;
+    let ratio = fba_codec::worst_window_kbps(&sizes, fps, 2.0) / target;
     assert!(ratio <= 1.10, "worst 2-s window {ratio:.3}× the target");
     let mut acc = ErrorAccumulator::new((0..NUM_JOINTS).collect());
     for (r, d) in frames.iter().zip(&back.frames) {

@@ -84,6 +84,24 @@ pub const RATE_CARRY: f64 = 0.05;
 /// window it is planned for).
 pub const RATE_PERIOD_SECONDS: f64 = 2.0;
 
+/// The highest rate over any window of `window_s` seconds of a stream sent frame by frame:
+/// `sizes[i]` bytes left the encoder when frame `i` was pushed (`Encoder::take_bytes` after
+/// each `push_frame`), `fps` frames per second; kbit/s. A stream shorter than one window is
+/// measured over its whole length, at the window's duration.
+pub fn worst_window_kbps(sizes: &[usize], fps: f64, window_s: f64) -> f64 {
+    let w = ((window_s * fps).round() as usize).max(1);
+    let worst = if sizes.len() <= w {
+        sizes.iter().sum::<usize>()
+    } else {
+        sizes
+            .windows(w)
+            .map(|s| s.iter().sum::<usize>())
+            .max()
+            .unwrap_or(0)
+    };
+    8.0 * worst as f64 / window_s / 1000.0
+}
+
 /// Seconds from one intra plane to the next when encoding at a fixed quantiser without low
 /// delay. Measured on the corpus at `bap_quant` 1: 1 s 397 bits/frame, 2 s 366, 4 s 343, 10 s
 /// 324, at the same error (BENCHMARKS.md). Four seconds take most of the gain while a reader

@@ -55,7 +55,7 @@ pub use decoder::{
 };
 pub use encoder::{
     DEFAULT_BAP_QUANT, DEFAULT_FRAME_RATE, DEFAULT_INTRA_SECONDS, EncodeReport, Encoder,
-    EncoderConfig, RATE_CARRY, encode,
+    EncoderConfig, RATE_CARRY, RATE_PERIOD_SECONDS, encode, worst_window_kbps,
 };
 pub use error::{DecodeError, EncodeError};
 pub use limits::Limits;

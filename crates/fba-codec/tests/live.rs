@@ -144,13 +144,7 @@ fn low_delay_windows_stay_within_the_target() {
             }
             out.extend(enc.finish().unwrap().0);
             assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
-            let w = (2.0 * fps) as usize;
-            let worst = sizes
-                .windows(w)
-                .map(|s| s.iter().sum::<usize>())
-                .max()
-                .unwrap();
-            let ratio = 8.0 * worst as f64 / 2.0 / 1000.0 / target;
+            let ratio = fba_codec::worst_window_kbps(&sizes, fps, 2.0) / target;
             assert!(
                 ratio <= 1.10,
                 "{name} at {target} kbit/s: worst window {ratio:.3}×"
