@@ -19,38 +19,53 @@ use std::path::Path;
 /// Most frames one `fba animate` writes (an hour at 25 fps).
 const MAX_FRAMES: u32 = 90_000;
 
-/// The options of `fba animate`.
-#[derive(Clone, Debug)]
+/// The options of `fba animate` (its command-line arguments but the output).
+#[derive(clap::Args, Clone, Debug)]
 pub struct AnimateArgs {
-    /// walk, pick, breathe or bend.
+    /// The skill.
+    #[arg(value_parser = ["walk", "pick", "breathe", "bend"])]
     pub skill: String,
-    /// Walking speed, m/s.
+    /// Walking speed, m/s (0 to 2).
+    #[arg(long, default_value_t = 1.25)]
     pub speed: f64,
-    /// Turn rate, rad/s.
+    /// Turn rate while walking, rad/s (positive turns left).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub turn: f64,
-    /// Start standing and accelerate (walk); stop at the end.
+    /// Walk: start standing, accelerate, and stop in the last seconds.
+    #[arg(long)]
     pub start_stop: bool,
-    /// Style layer weights.
+    /// Walk: tired style, 0 to 1.
+    #[arg(long, default_value_t = 0.0)]
     pub tired: f64,
-    /// Style layer weights.
+    /// Walk: old style, 0 to 1.
+    #[arg(long, default_value_t = 0.0)]
     pub old: f64,
-    /// Pick target "x,y,z".
+    /// Pick: the point to reach, x,y,z in metres (X the body's left, Y up, Z forward).
+    #[arg(long, allow_hyphen_values = true)]
     pub target: Option<String>,
-    /// left or right.
+    /// Pick: the hand.
+    #[arg(long, default_value = "right", value_parser = ["left", "right"])]
     pub hand: String,
-    /// Breaths per minute.
+    /// Breathe: breaths per minute.
+    #[arg(long, default_value_t = 14.0)]
     pub rate: f64,
-    /// Breathing depth 0–1.
+    /// Breathe: depth, 0 to 1.
+    #[arg(long, default_value_t = 0.5)]
     pub depth: f64,
-    /// Bend angles, degrees.
+    /// Bend: forward bend, degrees.
+    #[arg(long, default_value_t = 40.0, allow_hyphen_values = true)]
     pub forward: f64,
-    /// Bend angles, degrees.
+    /// Bend: sideways bend to the left, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub sideways: f64,
     /// Seconds of motion.
+    #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// Frames per second.
+    #[arg(long, default_value_t = 25.0)]
     pub fps: f64,
-    /// Seed.
+    /// Seed of the motion's small variations.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
 

@@ -187,51 +187,8 @@ enum Command {
     },
     /// Run a motor skill (walk, pick, breathe, bend) and write the body's BAPs.
     Animate {
-        /// The skill.
-        #[arg(value_parser = ["walk", "pick", "breathe", "bend"])]
-        skill: String,
-        /// Walking speed, m/s (0 to 2).
-        #[arg(long, default_value_t = 1.25)]
-        speed: f64,
-        /// Turn rate while walking, rad/s (positive turns left).
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-        turn: f64,
-        /// Walk: start standing, accelerate, and stop in the last seconds.
-        #[arg(long)]
-        start_stop: bool,
-        /// Walk: tired style, 0 to 1.
-        #[arg(long, default_value_t = 0.0)]
-        tired: f64,
-        /// Walk: old style, 0 to 1.
-        #[arg(long, default_value_t = 0.0)]
-        old: f64,
-        /// Pick: the point to reach, x,y,z in metres (X the body's left, Y up, Z forward).
-        #[arg(long, allow_hyphen_values = true)]
-        target: Option<String>,
-        /// Pick: the hand.
-        #[arg(long, default_value = "right", value_parser = ["left", "right"])]
-        hand: String,
-        /// Breathe: breaths per minute.
-        #[arg(long, default_value_t = 14.0)]
-        rate: f64,
-        /// Breathe: depth, 0 to 1.
-        #[arg(long, default_value_t = 0.5)]
-        depth: f64,
-        /// Bend: forward bend, degrees.
-        #[arg(long, default_value_t = 40.0, allow_hyphen_values = true)]
-        forward: f64,
-        /// Bend: sideways bend to the left, degrees.
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-        sideways: f64,
-        /// Seconds of motion.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Frames per second.
-        #[arg(long, default_value_t = 25.0)]
-        fps: f64,
-        /// Seed of the motion's small variations.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        #[command(flatten)]
+        args: animate::AnimateArgs,
         /// Output .fba, .bvh, .bap or .glb file.
         #[arg(short, long)]
         output: PathBuf,
@@ -598,43 +555,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             nats,
         }),
         Command::Track(args) => track::run(&args),
-        Command::Animate {
-            skill,
-            speed,
-            turn,
-            start_stop,
-            tired,
-            old,
-            target,
-            hand,
-            rate,
-            depth,
-            forward,
-            sideways,
-            seconds,
-            fps,
-            seed,
-            output,
-        } => animate::animate(
-            &animate::AnimateArgs {
-                skill,
-                speed,
-                turn,
-                start_stop,
-                tired,
-                old,
-                target,
-                hand,
-                rate,
-                depth,
-                forward,
-                sideways,
-                seconds,
-                fps,
-                seed,
-            },
-            &output,
-        ),
+        Command::Animate { args, output } => animate::animate(&args, &output),
         Command::Chat {
             seed,
             script,

@@ -4,7 +4,7 @@
 use crate::motion::{self, BvhInput};
 use anyhow::{Context, Result, bail};
 use fba_body::bdp::Bdp;
-use fba_body::skeleton::{Skeleton, default_joints};
+use fba_body::skeleton::Skeleton;
 use fba_control::direct::DirectControl;
 use fba_control::direct::accuracy::{frame_values, reconstruct};
 use fba_control::direct::calibrate::{Calibration, CalibrationPose};
@@ -264,22 +264,7 @@ fn synthesized(a: &TrackArgs, clip: &Path, roles: &[Role]) -> Result<()> {
     let joints = m.mapped_joints.clone().unwrap_or_default();
     // Unquantised source values: the retargeted frames (integers) are within half a unit.
     let source = frame_values(&m.frames);
-    let spine: Vec<usize> = joints
-        .iter()
-        .copied()
-        .filter(|&j| {
-            let n = default_joints()[j].name;
-            n.starts_with("vl") || n.starts_with("vt") || n.starts_with("vc")
-        })
-        .collect();
-    let ik = IkOptions {
-        spine: if spine.is_empty() {
-            IkOptions::default().spine
-        } else {
-            spine
-        },
-        ..IkOptions::default()
-    };
+    let ik = IkOptions::with_spine_of(&joints);
     let opts = SynthOptions {
         roles: roles.to_vec(),
         noise_m: a.noise / 100.0,

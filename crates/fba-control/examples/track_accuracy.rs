@@ -160,18 +160,7 @@ fn main() -> anyhow::Result<()> {
             .iter()
             .filter_map(|(_, h)| joint_index(h))
             .collect();
-        let spine: Vec<usize> = joints
-            .iter()
-            .copied()
-            .filter(|&j| {
-                let n = default_joints()[j].name;
-                n.starts_with("vl") || n.starts_with("vt") || n.starts_with("vc")
-            })
-            .collect();
-        let ik = IkOptions {
-            spine,
-            ..IkOptions::default()
-        };
+        let ik = IkOptions::with_spine_of(&joints);
         if std::env::var_os("TRACK_JOINTS").is_some() {
             // Per-joint breakdown of the first kept configuration (diagnostics).
             let rec = reconstruct_with(

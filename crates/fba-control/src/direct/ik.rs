@@ -340,6 +340,31 @@ impl Default for IkOptions {
     }
 }
 
+impl IkOptions {
+    /// The default options, with the spine bent over the vertebrae among `joints` (a source
+    /// rig's mapped joints, so the avatar bends where the performer's rig does); the default
+    /// spine when none of them is a vertebra.
+    pub fn with_spine_of(joints: &[JointId]) -> IkOptions {
+        let spine: Vec<JointId> = joints
+            .iter()
+            .copied()
+            .filter(|&j| {
+                let n = default_joints()[j].name;
+                n.starts_with("vl") || n.starts_with("vt") || n.starts_with("vc")
+            })
+            .collect();
+        let d = IkOptions::default();
+        IkOptions {
+            spine: if spine.is_empty() {
+                d.spine.clone()
+            } else {
+                spine
+            },
+            ..d
+        }
+    }
+}
+
 /// One goal of a part's solve.
 #[derive(Clone, Copy, Debug)]
 enum Goal {
