@@ -28,6 +28,7 @@ pub mod axes;
 pub mod bdp;
 pub mod default_body;
 mod hanim_table;
+pub mod linalg;
 pub mod mesh;
 pub mod metric;
 pub mod pose;

@@ -40,6 +40,7 @@
 
 use super::tracker::{NUM_ROLES, Role};
 use fba_body::axes::{Motion, motion};
+use fba_body::linalg::solve_dense;
 use fba_body::pose::{RAD_PER_UNIT, local_rotation_with};
 use fba_body::skeleton::{self, JointId, NUM_JOINTS, Skeleton, default_joints, joint_index};
 use fba_core::{BapFrame, BapId, BapMask, NUM_BAPS};
@@ -269,36 +270,6 @@ pub fn fit_angles(axes: &[DVec3], target: &DMat3, init: &[f64]) -> Vec<f64> {
         }
     }
     th
-}
-
-/// Solves `A x = b` (`n`×`n`, row-major) by Gaussian elimination with partial pivoting.
-fn solve_dense(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for c in 0..n {
-        let p = (c..n).max_by(|&x, &y| a[x * n + c].abs().total_cmp(&a[y * n + c].abs()))?;
-        let pivot = a[p * n + c].abs();
-        if pivot.is_nan() || pivot <= 1e-300 {
-            return None;
-        }
-        if p != c {
-            for k in 0..n {
-                a.swap(c * n + k, p * n + k);
-            }
-            b.swap(c, p);
-        }
-        for r in c + 1..n {
-            let f = a[r * n + c] / a[c * n + c];
-            for k in c..n {
-                a[r * n + k] -= f * a[c * n + k];
-            }
-            b[r] -= f * b[c];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for c in (0..n).rev() {
-        let s: f64 = (c + 1..n).map(|k| a[c * n + k] * x[k]).sum();
-        x[c] = (b[c] - s) / a[c * n + c];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// The shortest rotation turning direction `u` onto `v`.

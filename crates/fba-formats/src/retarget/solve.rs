@@ -5,6 +5,7 @@ use super::{JointMap, RetargetError, Side};
 use crate::bvh::{self, Bvh, Channel, Joint};
 use fba_body::axes::{Motion, motion};
 use fba_body::bdp::Bdp;
+use fba_body::linalg::solve_dense;
 use fba_body::pose::{RAD_PER_UNIT, local_rotation_with};
 use fba_body::skeleton::{self, NUM_JOINTS, Skeleton, default_joints};
 use fba_core::{BapFrame, BapId, NUM_BAPS};
@@ -86,37 +87,6 @@ fn axis_of(b: BapId) -> DVec3 {
         Motion::Rotation(a) => a,
         _ => DVec3::ZERO,
     }
-}
-
-/// Solves a small dense system `A x = b` (Gaussian elimination, partial pivoting).
-fn solve_dense(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for c in 0..n {
-        let p = (c..n).max_by(|&x, &y| a[x * n + c].abs().total_cmp(&a[y * n + c].abs()))?;
-        if a[p * n + c].abs() < 1e-300 {
-            return None;
-        }
-        if p != c {
-            for k in 0..n {
-                a.swap(c * n + k, p * n + k);
-            }
-            b.swap(c, p);
-        }
-        for r in c + 1..n {
-            let f = a[r * n + c] / a[c * n + c];
-            if f != 0.0 {
-                for k in c..n {
-                    a[r * n + k] -= f * a[c * n + k];
-                }
-                b[r] -= f * b[c];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for c in (0..n).rev() {
-        let s: f64 = (c + 1..n).map(|k| a[c * n + k] * x[k]).sum();
-        x[c] = (b[c] - s) / a[c * n + c];
-    }
-    Some(x)
 }
 
 /// Angles (radians) about `axes`, in order, whose product is closest to `target`, starting
