@@ -152,3 +152,39 @@ fn low_delay_windows_stay_within_the_target() {
         }
     }
 }
+
+/// With a rate and nothing seen yet, the first period is priced on a stand-in history of
+/// typical motion, so a moving body is not coded at the coarsest quantiser until a real
+/// history exists: its first second decodes about as closely as the seconds after it.
+#[test]
+fn low_delay_first_period_is_not_a_blind_guess() {
+    let fps = 25.0;
+    let frames = demo_motion(DemoBody::Full, 250, fps);
+    for target in [8.0, 16.0] {
+        let cfg = EncoderConfig {
+            frame_rate: fps,
+            low_delay: true,
+            target_kbps: Some(target),
+            ..Default::default()
+        };
+        let (bytes, _) = fba_codec::encode(&frames, &cfg).unwrap();
+        let back = decode(&bytes).unwrap();
+        let mean_err = |range: std::ops::Range<usize>| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for i in range {
+                for (id, v) in frames[i].iter() {
+                    let d = back.frames[i].value_or_default(id);
+                    sum += (v as f64 - d as f64).abs();
+                    n += 1;
+                }
+            }
+            sum / n as f64
+        };
+        let (start, rest) = (mean_err(0..25), mean_err(25..250));
+        eprintln!("{target} kbit/s: first second {start:.0}, later {rest:.0} (1e-5 rad / mm)");
+        assert!(
+            start <= 2.0 * rest,
+            "{target} kbit/s: first second's mean error {start:.0} against {rest:.0} later"
+        );
+    }
+}

@@ -16,9 +16,11 @@
 //!   the last period really cost against its own frames priced the same way: the cost of the
 //!   live ranges' margins), planned at [`RATE_HEADROOM`] of the target; the P planes are priced
 //!   at the dearer of the whole history's rate and its last quarter's (a gesture that has just
-//!   begun). The first period is a quarter of the usual length so that a history exists soon
-//!   (a whole one when its intra plane takes more than a quarter of the rate window); until a
-//!   whole period has been seen no BAP is left out. A BAP left out as still that starts to move
+//!   begun). Before anything has been seen, the first period is priced on a stand-in history
+//!   (every coded BAP wandering at a typical speed, [`prior_history`]); it is a quarter of the
+//!   usual length so that a real history exists soon, with its intra plane paid for over a
+//!   whole period, unless that intra plane takes more than an eighth of the rate window (then
+//!   the first period is a whole one); until a whole period has been seen no BAP is left out. A BAP left out as still that starts to move
 //!   starts a new intra plane (a change of motion), and so does a period that, already
 //!   repeating frames for the window, spends [`REPLAN_OVERSPEND`] times its plan.
 //! * the rate window: no [`RATE_WINDOW_S`] window of output takes more than [`WINDOW_CAP`]
@@ -176,6 +178,60 @@ pub const RATE_WINDOW_S: f64 = 2.0;
 /// multiple of the target's share. Below the 1.1 by the byte a receiver may see late
 /// (bits leave the encoder in whole bytes).
 pub const WINDOW_CAP: f64 = 1.06;
+
+/// Rate control with no history yet: the RMS speed at which each coded angle of the stand-in
+/// history wanders, rad/s ([`prior_history`]). Chosen on the corpus (`encoder_sweep --rate`,
+/// low delay, mean per-clip p99 at 2 / 4 / 8 kbit/s): 0.25 gave 21.1 / 9.58 / 1.19 cm, 0.5
+/// 17.9 / 6.73 / 1.13, 1.0 17.2 / 7.84 / 1.67. It is calibrated on the clips it is measured
+/// on; it only sets the first period, which later periods correct from what they see.
+const PRIOR_ANGULAR_SPEED: f64 = 0.5;
+
+/// Rate control with no history yet: the RMS speed of the stand-in history's root
+/// translations, m/s (a walk).
+const PRIOR_TRAVEL_SPEED: f64 = 1.0;
+
+/// The history a first period is priced on before any has been seen: `n` frames starting at
+/// `f`, each coded value a random walk at [`PRIOR_ANGULAR_SPEED`] (translations
+/// [`PRIOR_TRAVEL_SPEED`]), with uniform steps from a fixed generator so the choice is
+/// repeatable. Without it the first quantiser could only be guessed from the intra plane,
+/// whose four range sets cost about the same at every quantiser (before: `bap_quant` 31 for
+/// the first half second at 4 kbit/s on every corpus clip, p99 7–11 cm there).
+fn prior_history(f: &BapFrame, n: usize, fps: f64) -> Vec<BapFrame> {
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        // In [-sqrt(3), sqrt(3)): unit variance.
+        ((state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * 3f64.sqrt()
+    };
+    let mut out = Vec::with_capacity(n);
+    let mut cur = f.clone();
+    out.push(cur.clone());
+    for _ in 1..n {
+        let mut next = cur.clone();
+        next.number = cur.number + 1;
+        for (id, v) in cur.iter() {
+            let step = if id.is_angle() {
+                PRIOR_ANGULAR_SPEED * 1e5
+            } else {
+                PRIOR_TRAVEL_SPEED * 1e3
+            } / fps;
+            let moved = v as f64 + step * uniform();
+            next.set(id, moved.clamp(i32::MIN as f64, i32::MAX as f64) as i32);
+        }
+        out.push(next.clone());
+        cur = next;
+    }
+    out
+}
+
+/// Rate control: the first period is a short one only while its intra plane takes at most
+/// this share of the rate window ([`Encoder::first_period_len`]). On the corpus (54 BAPs, intra
+/// planes of 1,300 bits and more) it makes the first period whole at 4 kbit/s and below:
+/// with a quarter of the window instead, p99 at 4 kbit/s 11.1 cm against 6.73; with a
+/// sixteenth, the first period is whole at 8 kbit/s too and p99 there 1.33 against 1.13.
+const FIRST_SHORT_INTRA_SHARE: f64 = 0.125;
 
 impl Encoder {
     fn abs_pos(&self) -> u64 {
@@ -347,10 +403,9 @@ impl Encoder {
             // The frame before became this period's intra plane; `f` follows it.
             return self.live_code(f, false);
         }
-        let len = if self.live.started || self.cfg.target_kbps.is_none() {
-            self.period
-        } else {
-            (self.period / 4).max(1)
+        let len = match self.cfg.target_kbps {
+            Some(kbps) if !self.live.started => self.first_period_len(f, kbps)?,
+            _ => self.period,
         };
         self.live.started = true;
         let (q, mask, k, fallback, watch) = match self.cfg.target_kbps {
@@ -484,17 +539,6 @@ impl Encoder {
         let spent = self.abs_pos() - start;
         self.live.last_intra_bits = Some(spent);
         self.spend(spent);
-        // A first intra plane that takes more than a quarter of the window (many BAPs at a low
-        // rate) is not followed by another one so soon: the first period is a whole one.
-        let len = match self.cfg.target_kbps {
-            Some(k)
-                if len < self.period
-                    && spent as f64 > WINDOW_CAP * k * 1000.0 * RATE_WINDOW_S / 4.0 =>
-            {
-                self.period
-            }
-            _ => len,
-        };
         for t in &tracks {
             let out = t.rec + self.placement.offset(t.id) - t.delta;
             self.decoded[t.id.index() as usize] = Some(out);
@@ -761,6 +805,33 @@ impl Encoder {
         }
     }
 
+    /// The bits of an intra plane of `f` at the coarsest quantiser: mostly its mask and four
+    /// range sets, which cost the same at every quantiser.
+    fn intra_bits_estimate(&self, f: &BapFrame) -> Result<f64, EncodeError> {
+        let mut c = self.cfg.clone();
+        c.low_delay = false;
+        c.target_kbps = None;
+        c.bap_quant = MAX_BAP_QUANT;
+        let base = 8 * Encoder::new(c.clone())?.finish()?.0.len() as u64;
+        let (bytes, _) = encode(std::slice::from_ref(f), &c)?;
+        Ok((8 * bytes.len() as u64).saturating_sub(base) as f64)
+    }
+
+    /// The length of the first period under a rate: a quarter of a whole one, so that a real
+    /// history exists soon, unless its intra plane takes more than [`FIRST_SHORT_INTRA_SHARE`]
+    /// of the rate window (many BAPs, a low rate): a second intra plane so soon would not
+    /// leave the window room for the motion.
+    fn first_period_len(&self, f: &BapFrame, kbps: f64) -> Result<usize, EncodeError> {
+        let window = WINDOW_CAP * kbps * 1000.0 * RATE_WINDOW_S;
+        Ok(
+            if self.intra_bits_estimate(f)? > window * FIRST_SHORT_INTRA_SHARE {
+                self.period
+            } else {
+                (self.period / 4).max(1)
+            },
+        )
+    }
+
     /// Rate control at a period start: the quantiser, the frame subsampling and the mask whose
     /// bits, priced on the history, fit the period's budget.
     fn live_choose(
@@ -774,7 +845,7 @@ impl Encoder {
         let share = RATE_HEADROOM * kbps * 1000.0 * len as f64 / self.cfg.frame_rate;
         // Overspending is paid back within a period; savings carry only LIVE_CARRY of one (a
         // window cannot spend them: it is capped).
-        let budget = (share + self.bucket.clamp(-share, LIVE_CARRY * share)).max(0.0);
+        let mut budget = (share + self.bucket.clamp(-share, LIVE_CARRY * share)).max(0.0);
         let history: Vec<BapFrame> = self.live.history.iter().cloned().collect();
         let mut strays = self.strays(f.mask(), &history);
         if history.len() < self.period {
@@ -833,21 +904,21 @@ impl Encoder {
         }
         self.live.period_start = self.abs_pos();
         let correction = self.live.correction;
-        if history.len() < 2 {
-            // Nothing seen moving yet: the finest quantiser whose intra plane takes at most an
-            // eighth of a full period's share (the first period is short, the rest follows;
-            // an intra plane costs about the same at every quantiser, its P planes do not).
-            let full = kbps * 1000.0 * self.period as f64 / self.cfg.frame_rate;
-            self.live.period_plan = budget;
-            for q in 1..=MAX_BAP_QUANT {
-                let mut c = scratch_cfg.clone();
-                c.bap_quant = q;
-                let (bytes, _) = encode(std::slice::from_ref(f), &c)?;
-                if (8 * bytes.len() as u64).saturating_sub(base) as f64 <= full / 8.0 {
-                    return Ok((q, 1, *f.mask(), *f.mask()));
-                }
-            }
-            return Ok((MAX_BAP_QUANT, 1, *f.mask(), *f.mask()));
+        // Nothing seen moving yet: the first (short) period is priced on a stand-in history in
+        // which every coded BAP wanders at a typical speed of human motion.
+        let first = history.len() < 2;
+        let history = if first {
+            prior_history(f, len.max(2), self.cfg.frame_rate)
+        } else {
+            history
+        };
+        scratch_cfg.intra_period = Some(history.len() as u32);
+        if first && len < self.period {
+            // The first period is short so that a real history exists soon, but its intra
+            // plane is paid for over a whole period, as every later one is (the next periods
+            // pay the loan back through the bucket): otherwise the short period can afford
+            // little beyond its intra plane.
+            budget += self.intra_bits_estimate(f)? * (1.0 - len as f64 / self.period as f64);
         }
         // The history's intra plane is priced once; its P planes scale to the period's length.
         let p_scale = (len.max(1) - 1) as f64 / (history.len() - 1) as f64;
