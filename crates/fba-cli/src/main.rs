@@ -72,7 +72,8 @@ enum Command {
         /// Global quantiser bap_quant, 0 (unquantised) to 31 (coarsest).
         #[arg(short, long, default_value_t = fba_codec::DEFAULT_BAP_QUANT, value_parser = clap::value_parser!(u8).range(0..=31))]
         quant: u8,
-        /// Frames from one intra plane to the next [default: one second of frames].
+        /// Frames from one intra plane to the next [default: 4 s of frames; with --kbps 2 s;
+        /// with --low-delay and no --kbps 1 s].
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
         intra_period: Option<u32>,
         /// Code frames equal to the previous one after quantisation as skipped frames.
@@ -99,9 +100,13 @@ enum Command {
         mode: commands::CodingMode,
         /// Low delay (predictive mode): write each frame's plane as the frame comes, choosing
         /// ranges and, with --kbps, the quantiser from the frames already seen, as a live sender
-        /// must (intra plane every second). Without it the encoder looks ahead one intra period.
-        #[arg(long)]
+        /// must. Without it (--offline) the encoder looks ahead one intra period.
+        #[arg(long, conflicts_with = "offline")]
         low_delay: bool,
+        /// Offline (the default): look ahead one intra period, choosing ranges and, with
+        /// --kbps, the quantiser, mask and subsampling from the period's own frames.
+        #[arg(long)]
+        offline: bool,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -426,6 +431,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             max_error,
             mode,
             low_delay,
+            offline: _,
             bvh,
         } => commands::encode(
             &input,

@@ -409,6 +409,35 @@ fn low_delay_encoding_writes_an_intra_plane_every_second() {
         "segment",
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    // --offline is the default (one intra period of look-ahead): the same bytes as without
+    // it, and it cannot be combined with --low-delay.
+    let plain = tmp("ld_plain.fba");
+    let enc = |extra: &[&str], path: &PathBuf| {
+        let mut args = vec![
+            "encode",
+            bap.to_str().unwrap(),
+            "-o",
+            path.to_str().unwrap(),
+            "--kbps",
+            "4",
+        ];
+        args.extend_from_slice(extra);
+        fba(&args)
+    };
+    assert!(enc(&[], &plain).status.success());
+    let out = enc(&["--offline"], &out_path);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&out_path).unwrap()
+    );
+    let out = enc(&["--offline", "--low-delay"], &out_path);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("--offline"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 /// `fba animate`: each skill writes a stream that decodes to its frame count at its rate.
