@@ -166,8 +166,7 @@ const INTRA_ESTIMATE_MARGIN: f64 = 1.2;
 const LIVE_CARRY: f64 = 0.1;
 
 /// Rate control: a period already repeating frames for the window cap that spends this many
-/// times faster than planned ends at the next intra plane that fits (its P planes leave room
-/// for it meanwhile).
+/// times faster than planned ends at the next intra plane that fits.
 const REPLAN_OVERSPEND: f64 = 1.5;
 
 /// Rate control: the window over which the rate is held (EVALUATION.md and issue 4: every
@@ -649,11 +648,14 @@ impl Encoder {
         let (bits, mut hazard) = self.write_live_p(&levels);
         let mut room = self.window_room();
         if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.live.last_intra_bits)
-            && (p.frames > p.len + self.period || self.live_overspends(p))
+            && p.frames > p.len + self.period
         {
-            // An intra plane has waited a whole period for room, or the period ends for
-            // overspending: P planes leave it that room as the window slides on (holding
-            // BAPs, or repeating frames, for a few frames).
+            // An intra plane has waited a whole period for room: P planes leave it that room
+            // as the window slides on (holding BAPs, or repeating frames, for a few frames).
+            // A period that ends for overspending does not squeeze its P planes so: on the
+            // corpus that repeated frames at the end of fast first periods (walk-left at 4
+            // kbit/s: 11 frames, 78 cm), and without it p99 at 2 / 4 kbit/s went from 17.9 /
+            // 6.73 to 17.8 / 6.46 cm, the chatting actor unchanged.
             room -= INTRA_ESTIMATE_MARGIN * intra as f64;
         }
         if !force && bits as f64 > room {
