@@ -148,3 +148,110 @@ pub fn lever_arms(skel: &Skeleton) -> Vec<f32> {
     }
     out
 }
+
+/// How each BAP moves the virtual vertices of the measured joints, in object space: the
+/// sensitivity behind the codec's joint level choice (`fba_codec::EncoderConfig::sensitivity`;
+/// `fba-cli` passes it in). Linearised at a frame's pose: a rotation BAP of joint `j` turns
+/// every vertex below `j` about its world axis through `j`'s centre; root BAPs move nothing in
+/// object space (it is the root's own frame), extension BAPs nothing at all.
+#[derive(Clone, Debug)]
+pub struct VertexSensitivity {
+    body: Skeleton,
+    /// `None`: the joints each frame's animated BAPs drive ([`measured_joints`]).
+    joints: Option<Vec<JointId>>,
+}
+
+impl VertexSensitivity {
+    /// The vertices of `joints` on `body` (the joints [`ErrorAccumulator`] measures).
+    pub fn new(body: Skeleton, joints: Vec<JointId>) -> VertexSensitivity {
+        VertexSensitivity {
+            body,
+            joints: Some(joints),
+        }
+    }
+
+    /// The vertices of the joints each frame's animated BAPs drive, on `body`: for a live
+    /// sender, which does not know its mask in advance.
+    pub fn animated(body: Skeleton) -> VertexSensitivity {
+        VertexSensitivity { body, joints: None }
+    }
+
+    /// Fills `out` with, for each of `ids`, the object-space displacement in cm of each
+    /// vertex per BAP unit (1e-5 rad; root translations move nothing), `3 × points` numbers
+    /// per BAP (x, y, z per vertex, in the order of the joints and their X, Y, Z vertices), at
+    /// the pose of `frame`. Returns the number of points (three per measured joint).
+    pub fn jacobian_into(
+        &self,
+        frame: &BapFrame,
+        ids: &[fba_core::BapId],
+        out: &mut Vec<f64>,
+    ) -> usize {
+        use crate::axes::{Motion, motion};
+        use crate::pose::bap_rotation;
+        use crate::skeleton::{default_joints, is_ancestor_or_self};
+        let pose = forward_kinematics(&self.body, frame);
+        let to_obj = pose.rotation[0].transpose();
+        let own;
+        let joints: &[JointId] = match &self.joints {
+            Some(j) => j,
+            None => {
+                own = measured_joints(frame.mask());
+                &own
+            }
+        };
+        let verts: Vec<[DVec3; 3]> = joints
+            .iter()
+            .map(|&j| {
+                let r = pose.rotation[j];
+                let c = pose.position[j];
+                [DVec3::X, DVec3::Y, DVec3::Z].map(|a| c + r * (a * SHELL_M))
+            })
+            .collect();
+        let points = 3 * joints.len();
+        let dim = 3 * points;
+        out.clear();
+        out.resize(dim * ids.len(), 0.0);
+        let defs = default_joints();
+        for (row, &id) in out.chunks_exact_mut(dim).zip(ids) {
+            let (Some(j), Motion::Rotation(axis)) = (joint_of(id), motion(id)) else {
+                continue;
+            };
+            let Some(parent) = defs[j].parent else {
+                continue; // the root: object space turns with it
+            };
+            // The BAP's axis in the world: the parent's frame, then the rotations of the
+            // joint's BAPs before it (R = R(b1)·R(b2)·R(b3), DECISIONS in `pose`).
+            let mut r = pose.rotation[parent];
+            for &b in defs[j].baps {
+                let bid = fba_core::BapId::new(b).expect("joint table holds valid BAPs");
+                if bid == id {
+                    break;
+                }
+                let v = frame.value_or_default(bid) as f64;
+                if v != 0.0 {
+                    r *= bap_rotation(bid, v);
+                }
+            }
+            let w = r * axis;
+            let centre = pose.position[j];
+            for (k, (&m, vs)) in joints.iter().zip(&verts).enumerate() {
+                if !is_ancestor_or_self(j, m) {
+                    continue;
+                }
+                for (a, v) in vs.iter().enumerate() {
+                    // cm per 1e-5 rad.
+                    let d = to_obj * w.cross(*v - centre) * (crate::pose::RAD_PER_UNIT * 100.0);
+                    let o = 9 * k + 3 * a;
+                    row[o..o + 3].copy_from_slice(&[d.x, d.y, d.z]);
+                }
+            }
+        }
+        points
+    }
+}
+
+impl fba_core::Sensitivity for VertexSensitivity {
+    fn jacobian(&self, frame: &BapFrame, ids: &[fba_core::BapId], out: &mut Vec<f64>) -> usize {
+        self.jacobian_into(frame, ids, out)
+    }
+}

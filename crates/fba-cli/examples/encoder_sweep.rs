@@ -7,12 +7,15 @@
 //! cargo run --release -p fba-cli --example encoder_sweep [-- --corpus DIR]
 //! ```
 //!
-//! Options: `--quick` (quantisers 1–3, no rate table), `--rate` (the rate table only). Settings
+//! Options: `--quick` (quantisers 1–2, no rate table), `--rate` (the rate table only). Settings
 //! from the environment: `SWEEP_TOL=a,b,..` the budgets in cm (an empty item: none),
-//! `SWEEP_PERIOD_S=S` intra spacing in seconds (default: the encoder's), `SWEEP_KBPS=a,b,..` the
-//! rate targets, `SWEEP_MODES=live|offline` one look-ahead only, `SWEEP_CLIPS=N` the first N
-//! clips only, `SWEEP_ONLY=S` the clips whose name contains S, `SWEEP_DEBUG=1` a line per clip,
-//! `SWEEP_FRAMES=1` each frame's largest error. `SWEEP_PERIOD_S` applies to the rate table too.
+//! `SWEEP_PERIOD_S=S` intra spacing in seconds (default: the encoder's; the rate table too),
+//! `SWEEP_KBPS=a,b,..` the rate targets, `SWEEP_MODES=live|offline` one look-ahead only,
+//! `SWEEP_LEVELS=nearest|joint` one level choice only (default both; joint:
+//! `EncoderConfig::sensitivity` on the clip's measured vertices), `SWEEP_QS=a,b,..` the
+//! quantisers of the first table, `SWEEP_CLIPS=N` the first N clips only, `SWEEP_ONLY=S` the
+//! clips whose name contains S, `SWEEP_DEBUG=1` a line per clip, `SWEEP_FRAMES=1` each frame's
+//! largest error.
 //!
 //! Default corpus: `../shared/data/bvh/bandai_namco` (relative to the repository root). Without
 //! it the example says so and stops. Figures are printed as Markdown tables for BENCHMARKS.md.
@@ -33,6 +36,8 @@ struct Clip {
     body: Skeleton,
     joints: Vec<usize>,
     weights: Vec<f32>,
+    /// Joint level choice on the clip's measured vertices (`SWEEP_LEVELS`).
+    sensitivity: fba_codec::SensitivityRef,
 }
 
 fn clips(dir: &Path) -> Vec<Clip> {
@@ -47,7 +52,7 @@ fn clips(dir: &Path) -> Vec<Clip> {
             let src = read_bvh(&std::fs::read_to_string(p).ok()?).ok()?;
             let r = bvh_to_bap(&src, &RetargetOptions::default()).ok()?;
             let body = r.bdp.skeleton();
-            let joints = r
+            let joints: Vec<usize> = r
                 .report
                 .mapped
                 .iter()
@@ -57,6 +62,9 @@ fn clips(dir: &Path) -> Vec<Clip> {
                 frames: hold_absent(&r.frames),
                 fps: r.fps,
                 weights: lever_arms(&body),
+                sensitivity: fba_codec::SensitivityRef(std::sync::Arc::new(
+                    fba_body::metric::VertexSensitivity::new(body.clone(), joints.clone()),
+                )),
                 body,
                 joints,
             })
@@ -86,11 +94,14 @@ struct Outcome {
     max: f64,
     kbps: f64,
     worst_window: f64,
+    /// Median of the per-clip p99 (cm): less swayed by one clip's bad moment than the mean.
+    median_p99: f64,
 }
 
 fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
     let (mut bits, mut frames, mut secs, mut p99, mut max) = (0u64, 0u64, 0f64, 0f64, 0f64);
     let mut worst = 0f64;
+    let mut p99s = Vec::with_capacity(clips.len());
     for c in clips {
         let cfg = cfg_for(c);
         let mut enc = fba_codec::Encoder::new(cfg.clone()).expect("config");
@@ -140,6 +151,7 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
         frames += c.frames.len() as u64;
         secs += c.frames.len() as f64 / c.fps;
         p99 += e.p99_cm;
+        p99s.push(e.p99_cm);
         max = max.max(e.max_cm);
         if let Some(k) = cfg.target_kbps {
             // Every 2-s window by emission time (bytes emitted while its frames were pushed).
@@ -158,6 +170,25 @@ fn run(clips: &[Clip], cfg_for: &dyn Fn(&Clip) -> EncoderConfig) -> Outcome {
         max,
         kbps: bits as f64 / secs / 1000.0,
         worst_window: worst,
+        median_p99: {
+            p99s.sort_by(f64::total_cmp);
+            let n = p99s.len();
+            if n % 2 == 1 {
+                p99s[n / 2]
+            } else {
+                (p99s[n / 2 - 1] + p99s[n / 2]) / 2.0
+            }
+        },
+    }
+}
+
+/// The level choices to measure (`SWEEP_LEVELS=nearest|joint`, default both), each with the
+/// name printed in the tables.
+fn level_modes() -> Vec<(&'static str, bool)> {
+    match std::env::var("SWEEP_LEVELS").as_deref() {
+        Ok("nearest") => vec![("nearest", false)],
+        Ok("joint") => vec![("joint", true)],
+        _ => vec![("nearest", false), ("joint", true)],
     }
 }
 
@@ -187,41 +218,58 @@ fn main() {
     }
     println!("corpus: {} ({} clips)\n", corpus.display(), clips.len());
     let only_rate = args.iter().any(|a| a == "--rate");
+    let listed: Option<Vec<u8>> = std::env::var("SWEEP_QS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|q| q.trim().parse().ok()).collect());
     let qs: &[u8] = if only_rate {
         &[]
+    } else if let Some(l) = &listed {
+        l
     } else if args.iter().any(|a| a == "--quick") {
         &[1, 2]
     } else {
         &[1, 2, 3, 4, 6, 8]
     };
-    println!("| bap_quant | tolerance cm | bits/frame | kbps | p99 cm | max cm |");
-    println!("|---|---|---|---|---|---|");
+    let levels = level_modes();
+    let period = |c: &Clip| {
+        std::env::var("SWEEP_PERIOD_S")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .map(|s| (s * c.fps).round() as u32)
+    };
+    println!("| bap_quant | tolerance cm | levels | bits/frame | kbps | p99 cm | max cm |");
+    println!("|---|---|---|---|---|---|---|");
     for &q in qs {
         for tol in std::env::var("SWEEP_TOL")
             .ok()
             .map(|v| v.split(',').map(|x| x.parse().ok()).collect())
             .unwrap_or_else(|| vec![None, Some(0.05), Some(0.1), Some(0.2), Some(0.4)])
         {
-            let o = run(&clips, &|c| EncoderConfig {
-                bap_quant: q,
-                frame_rate: c.fps,
-                weights: Some(c.weights.clone()),
-                tolerance_cm: tol,
-                intra_period: std::env::var("SWEEP_PERIOD_S")
-                    .ok()
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .map(|s| (s * c.fps).round() as u32),
-                ..Default::default()
-            });
-            let t = tol.map(|t| format!("{t}")).unwrap_or_else(|| "—".into());
-            println!(
-                "| {q} | {t} | {:.1} | {:.2} | {:.4} | {:.4} |",
-                o.bits_per_frame, o.kbps, o.p99, o.max
-            );
+            for &(name, joint) in &levels {
+                if joint && tol.is_some() {
+                    continue; // the joint choice is not combined with budgets
+                }
+                let o = run(&clips, &|c| EncoderConfig {
+                    bap_quant: q,
+                    frame_rate: c.fps,
+                    weights: Some(c.weights.clone()),
+                    tolerance_cm: tol,
+                    intra_period: period(c),
+                    sensitivity: joint.then(|| c.sensitivity.clone()),
+                    ..Default::default()
+                });
+                let t = tol.map(|t| format!("{t}")).unwrap_or_else(|| "—".into());
+                println!(
+                    "| {q} | {t} | {name} | {:.1} | {:.2} | {:.4} | {:.4} |",
+                    o.bits_per_frame, o.kbps, o.p99, o.max
+                );
+            }
         }
     }
-    println!("\n| target kbps | look-ahead | kbps | worst 2-s window / target | p99 cm |");
-    println!("|---|---|---|---|---|");
+    println!(
+        "\n| target kbps | look-ahead | levels | kbps | worst 2-s window / target | p99 cm | median clip p99 cm |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     for k in if args.iter().any(|a| a == "--quick") {
         vec![]
     } else {
@@ -236,28 +284,29 @@ fn main() {
             _ => &[false, true],
         };
         for &low_delay in modes {
-            let o = run(&clips, &|c| EncoderConfig {
-                frame_rate: c.fps,
-                weights: Some(c.weights.clone()),
-                target_kbps: Some(k),
-                low_delay,
-                intra_period: std::env::var("SWEEP_PERIOD_S")
-                    .ok()
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .map(|s| (s * c.fps).round() as u32),
-                ..Default::default()
-            });
-            println!(
-                "| {k} | {} | {:.2} | {:.2} | {:.4} |",
-                if low_delay {
-                    "none (low delay)"
-                } else {
-                    "one intra period"
-                },
-                o.kbps,
-                o.worst_window,
-                o.p99
-            );
+            for &(name, joint) in &levels {
+                let o = run(&clips, &|c| EncoderConfig {
+                    frame_rate: c.fps,
+                    weights: Some(c.weights.clone()),
+                    target_kbps: Some(k),
+                    low_delay,
+                    intra_period: period(c),
+                    sensitivity: joint.then(|| c.sensitivity.clone()),
+                    ..Default::default()
+                });
+                println!(
+                    "| {k} | {} | {name} | {:.2} | {:.2} | {:.4} | {:.4} |",
+                    if low_delay {
+                        "none (low delay)"
+                    } else {
+                        "one intra period"
+                    },
+                    o.kbps,
+                    o.worst_window,
+                    o.p99,
+                    o.median_p99
+                );
+            }
         }
     }
 }

@@ -62,43 +62,52 @@ fn main() {
         None => (conversation(25.0), 25.0, 6.0),
     };
     let body = Skeleton::hanim();
-    let cfg = EncoderConfig {
-        frame_rate: fps,
-        low_delay: true,
-        target_kbps: Some(kbps),
-        weights: Some(lever_arms(&body)),
-        ..Default::default()
-    };
-    let mut enc = fba_codec::Encoder::new(cfg).expect("config");
-    let (mut sizes, mut out) = (Vec::new(), Vec::new());
-    for f in &frames {
-        enc.push_frame(f).expect("encode");
-        let b = enc.take_bytes();
-        sizes.push(b.len());
-        out.extend(b);
+    // Both level choices in one run: each BAP rounded alone, and the joint choice live
+    // senders use (`fba client --publish`, `fba chat --server`, the demo world).
+    for (name, joint) in [("nearest", false), ("joint", true)] {
+        let cfg = EncoderConfig {
+            frame_rate: fps,
+            low_delay: true,
+            target_kbps: Some(kbps),
+            weights: Some(lever_arms(&body)),
+            sensitivity: joint.then(|| {
+                fba_codec::SensitivityRef(std::sync::Arc::new(
+                    fba_body::metric::VertexSensitivity::animated(body.clone()),
+                ))
+            }),
+            ..Default::default()
+        };
+        let mut enc = fba_codec::Encoder::new(cfg).expect("config");
+        let (mut sizes, mut out) = (Vec::new(), Vec::new());
+        for f in &frames {
+            enc.push_frame(f).expect("encode");
+            let b = enc.take_bytes();
+            sizes.push(b.len());
+            out.extend(b);
+        }
+        let (rest, rep) = enc.finish().expect("finish");
+        out.extend(rest);
+        let back = decode(&out).expect("decode");
+        let mut acc = ErrorAccumulator::new((0..NUM_JOINTS).collect());
+        for (r, d) in frames.iter().zip(&back.frames) {
+            acc.add(&body, r, d);
+        }
+        let e = acc.stats();
+        println!(
+            "{name} levels: {} frames, {} BAPs, target {kbps} kbit/s: {:.2} kbit/s, worst 2-s \
+             window {:.2}× the target; p99 {:.2} cm, max {:.2} cm; intra planes {}, frames \
+             repeated {} (for the window {}), BAPs held {}, levels held to their range {}",
+            frames.len(),
+            frames[0].mask().count(),
+            8.0 * out.len() as f64 / (frames.len() as f64 / fps) / 1000.0,
+            worst_window_kbps(&sizes, fps, 2.0) / kbps,
+            e.p99_cm,
+            e.max_cm,
+            rep.intra_planes,
+            rep.skipped_frames,
+            rep.window_skips,
+            rep.window_holds,
+            rep.catch_up
+        );
     }
-    let (rest, rep) = enc.finish().expect("finish");
-    out.extend(rest);
-    let back = decode(&out).expect("decode");
-    let mut acc = ErrorAccumulator::new((0..NUM_JOINTS).collect());
-    for (r, d) in frames.iter().zip(&back.frames) {
-        acc.add(&body, r, d);
-    }
-    let e = acc.stats();
-    println!(
-        "{} frames, {} BAPs, target {kbps} kbit/s: {:.2} kbit/s, worst 2-s window {:.2}× the target; \
-         p99 {:.2} cm, max {:.2} cm; intra planes {}, frames repeated {} (for the window {}), \
-         BAPs held {}, levels held to their range {}",
-        frames.len(),
-        frames[0].mask().count(),
-        8.0 * out.len() as f64 / (frames.len() as f64 / fps) / 1000.0,
-        worst_window_kbps(&sizes, fps, 2.0) / kbps,
-        e.p99_cm,
-        e.max_cm,
-        rep.intra_planes,
-        rep.skipped_frames,
-        rep.window_skips,
-        rep.window_holds,
-        rep.catch_up
-    );
 }

@@ -162,6 +162,17 @@ impl CodingMode {
     }
 }
 
+/// `--levels`: how the encoder picks each frame's quantised levels (predictive mode).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Levels {
+    /// Together, for the smallest error where the body shows it (object space): each level
+    /// within one step of its input, chosen so that the errors along a chain cancel.
+    #[default]
+    Joint,
+    /// Each BAP rounded to its nearest level (plain MPEG-4 encoding).
+    Nearest,
+}
+
 /// `--kbps`, `--max-error` and `--mode`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RateArgs {
@@ -173,6 +184,8 @@ pub struct RateArgs {
     pub mode: CodingMode,
     /// Predictive mode without look-ahead ([`EncoderConfig::low_delay`]).
     pub low_delay: bool,
+    /// Level choice ([`EncoderConfig::sensitivity`]).
+    pub levels: Levels,
 }
 
 /// The segment encoder's settings from the predictive ones (the fields both modes share).
@@ -311,6 +324,9 @@ pub fn encode(
         bail!("--low-delay applies to predictive mode (segment mode has one segment of delay)");
     }
     let mut cfg = cfg;
+    if rate.levels == Levels::Joint && mode == CodingMode::Predictive {
+        cfg.sensitivity = Some(m.sensitivity());
+    }
     let mut quant = quant;
     if let Some(kbps) = rate.kbps {
         if !(kbps.is_finite() && kbps > 0.0) {
@@ -400,6 +416,15 @@ pub fn encode(
         say!(
             "rate control at {kbps} kbps: bap_quant per intra period {}",
             used.join(", ")
+        );
+    }
+    if cfg.sensitivity.is_some() {
+        let coded = report.chosen_levels.max(1);
+        say!(
+            "levels: joint choice, {} of {} moved off the nearest ({:.1} %)",
+            report.joint_levels,
+            report.chosen_levels,
+            100.0 * report.joint_levels as f64 / coded as f64
         );
     }
     for note in report_notes(&report) {

@@ -409,10 +409,15 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         });
     }
 
-    // 5. fba's default, the quantiser sweep and the rate-controlled targets.
+    // 5. fba's default, the quantiser sweep and the rate-controlled targets: `fba encode`'s
+    // joint level choice on the clip's measured vertices (plain_mpeg4 rounds each BAP).
+    let joint = Some(fba_codec::SensitivityRef(std::sync::Arc::new(
+        fba_body::metric::VertexSensitivity::new(meter.body.clone(), meter.joints.clone()),
+    )));
     let default = EncoderConfig {
         bap_quant: quant,
         frame_rate: fps,
+        sensitivity: joint.clone(),
         ..Default::default()
     };
     rows.push(fba_row(meter, &default, "fba_default".into(), Some(quant))?.0);
@@ -420,6 +425,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         let cfg = EncoderConfig {
             bap_quant: q,
             frame_rate: fps,
+            sensitivity: joint.clone(),
             ..Default::default()
         };
         rows.push(fba_row(meter, &cfg, format!("fba_q{q}"), Some(q))?.0);
@@ -428,6 +434,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         let cfg = EncoderConfig {
             frame_rate: fps,
             target_kbps: Some(kbps),
+            sensitivity: joint.clone(),
             ..Default::default()
         };
         rows.push(fba_row(meter, &cfg, format!("fba_kbps{kbps}"), None)?.0);

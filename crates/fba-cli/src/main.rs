@@ -107,6 +107,10 @@ enum Command {
         /// --kbps, the quantiser, mask and subsampling from the period's own frames.
         #[arg(long)]
         offline: bool,
+        /// How each frame's quantised levels are picked (predictive mode): joint, for the
+        /// smallest error on the body (object space), or nearest, each BAP rounded alone.
+        #[arg(long, value_enum, default_value_t = commands::Levels::Joint)]
+        levels: commands::Levels,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -432,6 +436,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             mode,
             low_delay,
             offline: _,
+            levels,
             bvh,
         } => commands::encode(
             &input,
@@ -447,6 +452,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 max_error,
                 mode,
                 low_delay,
+                levels,
             },
         ),
         Command::Decode {

@@ -46,6 +46,18 @@ impl Motion {
         self.bdp.as_ref().map(|b| b.skeleton()).unwrap_or_default()
     }
 
+    /// Joint level choice for this motion: how each BAP moves the measured joints' virtual
+    /// vertices on its body (`EncoderConfig::sensitivity`).
+    pub fn sensitivity(&self) -> fba_codec::SensitivityRef {
+        let reference = fba_core::frame::hold_absent(&self.frames);
+        fba_codec::SensitivityRef(std::sync::Arc::new(
+            fba_body::metric::VertexSensitivity::new(
+                self.skeleton(),
+                self.measured_joints(&reference),
+            ),
+        ))
+    }
+
     /// The joints errors are measured at: the mapped joints (BVH), else those the animated
     /// BAPs drive (`reference` is the held input).
     pub fn measured_joints(&self, reference: &[BapFrame]) -> Vec<usize> {

@@ -23,10 +23,14 @@ use crate::placement::Placement;
 use crate::quant::{MAX_BAP_QUANT, QuantScaling, dequantise, quantise};
 use crate::syntax::{FrameRate, IntraBapHeader, PlaneHeader, RangeSet};
 
+mod joint;
 mod live;
+
 use fba_core::bap::wrap_angle;
 use fba_core::bits::{BitWriter, start_code};
 use fba_core::{BapFrame, BapId, BapMask, GROUPS};
+use joint::{Choice, JointScratch, choose_levels};
+pub use joint::{JOINT_MAX_QUANT, Sensitivity, SensitivityRef};
 
 /// Encoder settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -69,6 +73,11 @@ pub struct EncoderConfig {
     /// ranges and, with `target_kbps`, the quantiser from the frames already seen. `false`: buffer
     /// one intra period and choose from its own frames (more exact, one period of delay).
     pub low_delay: bool,
+    /// Joint level choice ([`joint`]): how each BAP moves the measured points of the body, so
+    /// that a frame's levels are chosen together (each within one step of its input) for the
+    /// smallest object-space error instead of each rounded on its own. It costs the decoder
+    /// nothing. `None`: plain rounding. Not combined with `tolerance_cm`.
+    pub sensitivity: Option<SensitivityRef>,
 }
 
 /// Rate control: the share of a period's budget that savings or overspending of earlier periods
@@ -127,6 +136,7 @@ impl Default for EncoderConfig {
             weights: None,
             tolerance_cm: None,
             low_delay: false,
+            sensitivity: None,
         }
     }
 }
@@ -142,6 +152,11 @@ pub struct EncodeReport {
     pub intra_planes: u64,
     /// Frames coded as skipped (repeats).
     pub skipped_frames: u64,
+    /// Levels the joint level choice moved off the nearest ([`EncoderConfig::sensitivity`]).
+    pub joint_levels: u64,
+    /// Quantised levels chosen: intra values and P differences (including P planes a
+    /// start-code cure later recoded).
+    pub chosen_levels: u64,
     /// Placement records written.
     pub placements: u64,
     /// Values clipped because no remedy could code them.
@@ -241,6 +256,8 @@ struct Plan {
     quant_fallback: bool,
     /// The decoder's value of each coded BAP after the plan's last frame.
     finals: Vec<(BapId, i64)>,
+    /// Levels the joint choice moved off the nearest.
+    joint_levels: u64,
 }
 
 impl Plan {
@@ -448,7 +465,10 @@ impl Encoder {
             }
         }
         // Intra levels, then the closed loop over the P frames.
-        let mut rec = Vec::with_capacity(tracks.len());
+        let joint = self.joint_choice(q);
+        let ids: Vec<BapId> = tracks.iter().map(|t| t.id).collect();
+        let mut scratch = JointScratch::default();
+        let mut joint_levels = 0u64;
         let mut intra_levels = Vec::with_capacity(tracks.len());
         for t in &tracks {
             let mut l = quantise(t.x[0], t.qstep);
@@ -457,8 +477,29 @@ impl Encoder {
                 clipped += 1;
             }
             intra_levels.push(l);
-            rec.push(dequantise(l, t.qstep));
         }
+        if let Some(sens) = joint {
+            let mut choices: Vec<Choice> = tracks
+                .iter()
+                .zip(&intra_levels)
+                .map(|(t, &l)| Choice {
+                    target: t.x[0],
+                    qstep: t.qstep,
+                    level: l,
+                    lo: -lmax,
+                    hi: lmax,
+                })
+                .collect();
+            joint_levels += choose_levels(sens, &frames[0], &ids, &mut choices, &mut scratch);
+            for (l, c) in intra_levels.iter_mut().zip(&choices) {
+                *l = c.level;
+            }
+        }
+        let mut rec: Vec<i64> = tracks
+            .iter()
+            .zip(&intra_levels)
+            .map(|(t, &l)| dequantise(l, t.qstep))
+            .collect();
         let mut p_levels = Vec::with_capacity(frames.len().saturating_sub(1));
         let mut len = frames.len();
         'frames: for ti in 1..frames.len() {
@@ -472,6 +513,24 @@ impl Encoder {
                     break 'frames;
                 }
                 levels.push(l);
+            }
+            if let Some(sens) = joint {
+                let mut choices: Vec<Choice> = tracks
+                    .iter()
+                    .zip(&levels)
+                    .enumerate()
+                    .map(|(i, (t, &l))| Choice {
+                        target: t.x[ti] - rec[i],
+                        qstep: t.qstep,
+                        level: l,
+                        lo: -lmax,
+                        hi: lmax,
+                    })
+                    .collect();
+                joint_levels += choose_levels(sens, &frames[ti], &ids, &mut choices, &mut scratch);
+                for (l, c) in levels.iter_mut().zip(&choices) {
+                    *l = c.level;
+                }
             }
             for (i, t) in tracks.iter().enumerate() {
                 rec[i] += dequantise(levels[i], t.qstep);
@@ -507,7 +566,17 @@ impl Encoder {
             overflow_cut,
             quant_fallback: false,
             finals,
+            joint_levels,
         })
+    }
+
+    /// The sensitivity for joint level choice, when it applies ([`EncoderConfig::sensitivity`]).
+    /// At `bap_quant` up to [`joint::JOINT_MAX_QUANT`], without `tolerance_cm`.
+    fn joint_choice(&self, bap_quant: u8) -> Option<&dyn Sensitivity> {
+        match (&self.cfg.sensitivity, self.cfg.tolerance_cm) {
+            (Some(s), None) if joint::applies(bap_quant) => Some(&*s.0),
+            _ => None,
+        }
     }
 
     /// The error budget of `id` in BAP units at step `qstep` ([`EncoderConfig::tolerance_cm`]).
@@ -540,6 +609,7 @@ impl Encoder {
         self.report.wrapped += plan.wrapped;
         self.report.overflow_intra += plan.overflow_cut as u64;
         self.report.quant_fallbacks += plan.quant_fallback as u64;
+        self.report.joint_levels += plan.joint_levels;
         // Ranges from the data (DECISIONS §5, §9 *Ranges*: the smallest v covering it).
         let mut i_max: Box<RangeSet> = Box::new([0; fba_core::NUM_BAPS]);
         let mut i_min = i_max.clone();
@@ -629,6 +699,7 @@ impl Encoder {
             }
             self.pending_skip = 0;
             self.report.planes += 1;
+            self.report.chosen_levels += levels.len() as u64;
         }
         for &(id, v) in &plan.finals {
             self.decoded[id.index() as usize] = Some(v);
@@ -696,6 +767,7 @@ impl Encoder {
         }
         self.report.planes += 1;
         self.report.intra_planes += 1;
+        self.report.chosen_levels += levels.len() as u64;
     }
 
     /// Rate control for one period (see [`EncoderConfig::target_kbps`]).

@@ -55,7 +55,8 @@ pub use decoder::{
 };
 pub use encoder::{
     DEFAULT_BAP_QUANT, DEFAULT_FRAME_RATE, DEFAULT_INTRA_SECONDS, EncodeReport, Encoder,
-    EncoderConfig, RATE_CARRY, RATE_PERIOD_SECONDS, encode, worst_window_kbps,
+    EncoderConfig, JOINT_MAX_QUANT, RATE_CARRY, RATE_PERIOD_SECONDS, Sensitivity, SensitivityRef,
+    encode, worst_window_kbps,
 };
 pub use error::{DecodeError, EncodeError};
 pub use limits::Limits;

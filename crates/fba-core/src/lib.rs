@@ -30,7 +30,9 @@ pub mod bits;
 pub mod demo;
 pub mod frame;
 pub mod group;
+pub mod sensitivity;
 
 pub use bap::{Axis, BapId, BapInfo, NUM_BAPS, NUM_STANDARD_BAPS, Unit};
 pub use frame::{BapFrame, BapMask};
 pub use group::{BapGroup, GROUPS, GroupMask, NUM_GROUPS};
+pub use sensitivity::Sensitivity;

@@ -462,6 +462,8 @@ impl Encoder {
         let mut p_max = i_max.clone();
         let mut p_min = i_max.clone();
         let history: Vec<&BapFrame> = self.live.history.iter().collect();
+        // The intra levels first (wrapped, clipped), then chosen jointly when that applies.
+        let mut pre: Vec<(BapId, i64, i64, i64)> = Vec::with_capacity(mask.count());
         for g in &GROUPS {
             for id in mask.in_group(g) {
                 let qs = sc.qstep(id, q);
@@ -480,6 +482,30 @@ impl Encoder {
                     l = l.clamp(-lmax, lmax);
                     self.report.clipped += 1;
                 }
+                pre.push((id, qs, delta, l));
+            }
+        }
+        if let Some(sens) = self.joint_choice(q) {
+            let ids: Vec<BapId> = pre.iter().map(|p| p.0).collect();
+            let mut choices: Vec<joint::Choice> = pre
+                .iter()
+                .map(|&(id, qs, delta, l)| joint::Choice {
+                    target: f.value_or_default(id) as i64 - placement.offset(id) + delta,
+                    qstep: qs,
+                    level: l,
+                    lo: -lmax,
+                    hi: lmax,
+                })
+                .collect();
+            let mut scratch = joint::JointScratch::default();
+            self.report.joint_levels +=
+                joint::choose_levels(sens, f, &ids, &mut choices, &mut scratch);
+            for (p, c) in pre.iter_mut().zip(&choices) {
+                p.3 = c.level;
+            }
+        }
+        {
+            for &(id, qs, delta, l) in &pre {
                 // P ranges from the history's step-to-step motion, with a margin.
                 let (mut lo, mut hi) = (0i64, 0i64);
                 for w in history.windows(k + 1) {
@@ -616,6 +642,29 @@ impl Encoder {
             }
             levels.push(l);
         }
+        if let Some(sens) = self.joint_choice(p.q) {
+            // Joint level choice (`joint`): within each BAP's range.
+            let ids: Vec<BapId> = p.tracks.iter().map(|t| t.id).collect();
+            let mut choices: Vec<joint::Choice> = p
+                .tracks
+                .iter()
+                .zip(&levels)
+                .map(|(t, &l)| joint::Choice {
+                    target: f.value_or_default(t.id) as i64 - self.placement.offset(t.id) + t.delta
+                        - t.rec,
+                    qstep: t.qstep,
+                    level: l,
+                    lo: t.lo,
+                    hi: t.hi,
+                })
+                .collect();
+            let mut scratch = joint::JointScratch::default();
+            self.report.joint_levels +=
+                joint::choose_levels(sens, f, &ids, &mut choices, &mut scratch);
+            for (l, c) in levels.iter_mut().zip(&choices) {
+                *l = c.level;
+            }
+        }
         let p = self.live.period.as_mut().expect("a period is open");
         for (t, &l) in p.tracks.iter_mut().zip(&levels) {
             t.held = if l == t.lo || l == t.hi {
@@ -702,6 +751,7 @@ impl Encoder {
         }
         self.pending_skip = 0;
         self.report.planes += 1;
+        self.report.chosen_levels += levels.len() as u64;
         let spent = self.abs_pos() - start;
         self.spend(spent);
         self.live.last_p = Some(LastP {
