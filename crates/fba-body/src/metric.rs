@@ -188,7 +188,7 @@ impl VertexSensitivity {
     ) -> usize {
         use crate::axes::{Motion, motion};
         use crate::pose::bap_rotation;
-        use crate::skeleton::{default_joints, is_ancestor_or_self};
+        use crate::skeleton::default_joints;
         let pose = forward_kinematics(&self.body, frame);
         let to_obj = pose.rotation[0].transpose();
         let own;
@@ -212,6 +212,15 @@ impl VertexSensitivity {
         out.clear();
         out.resize(dim * ids.len(), 0.0);
         let defs = default_joints();
+        // For each skeleton joint, the measured joints at or below it (by position in `joints`).
+        let mut below: Vec<Vec<usize>> = vec![Vec::new(); defs.len()];
+        for (k, &m) in joints.iter().enumerate() {
+            let mut a = Some(m);
+            while let Some(x) = a {
+                below[x].push(k);
+                a = defs[x].parent;
+            }
+        }
         for (row, &id) in out.chunks_exact_mut(dim).zip(ids) {
             let (Some(j), Motion::Rotation(axis)) = (joint_of(id), motion(id)) else {
                 continue;
@@ -234,11 +243,8 @@ impl VertexSensitivity {
             }
             let w = r * axis;
             let centre = pose.position[j];
-            for (k, (&m, vs)) in joints.iter().zip(&verts).enumerate() {
-                if !is_ancestor_or_self(j, m) {
-                    continue;
-                }
-                for (a, v) in vs.iter().enumerate() {
+            for &k in &below[j] {
+                for (a, v) in verts[k].iter().enumerate() {
                     // cm per 1e-5 rad.
                     let d = to_obj * w.cross(*v - centre) * (crate::pose::RAD_PER_UNIT * 100.0);
                     let o = 9 * k + 3 * a;

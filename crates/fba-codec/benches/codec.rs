@@ -300,11 +300,40 @@ fn bench_encode_rate(c: &mut Criterion) {
     g.finish();
 }
 
+/// Joint level choice (`EncoderConfig::sensitivity`, on the default body's vertices of the
+/// animated joints) against rounding, at a fixed quantiser and under a rate, in the same run.
+fn bench_encode_joint(c: &mut Criterion) {
+    let clips = clips();
+    let mut g = c.benchmark_group("encode_joint");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    for clip in clips.iter().take(3) {
+        let sens = fba_codec::SensitivityRef(std::sync::Arc::new(
+            fba_body::metric::VertexSensitivity::new(
+                fba_body::skeleton::Skeleton::hanim(),
+                fba_body::metric::measured_joints(clip.frames[0].mask()),
+            ),
+        ));
+        for (name, kbps) in [("", None), ("_8kbps", Some(8.0))] {
+            let id = format!("{}{name}", clip.label());
+            g.bench_with_input(BenchmarkId::from_parameter(id), clip, |b, c| {
+                let cfg = EncoderConfig {
+                    target_kbps: kbps,
+                    sensitivity: Some(sens.clone()),
+                    ..config(c.bap_quant)
+                };
+                b.iter(|| encode(black_box(&c.frames), &cfg).expect("demo encodes"))
+            });
+        }
+    }
+    g.finish();
+}
+
 fn main() {
     report();
     let mut c = Criterion::default().configure_from_args();
     bench_decode(&mut c);
     bench_encode(&mut c);
     bench_encode_rate(&mut c);
+    bench_encode_joint(&mut c);
     c.final_summary();
 }

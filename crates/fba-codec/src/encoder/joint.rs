@@ -65,6 +65,9 @@ pub(super) fn applies(bap_quant: u8) -> bool {
 pub(super) struct JointScratch {
     jac: Vec<f64>,
     resid: Vec<f64>,
+    /// Offsets of the non-zero points of every row, and each row's span of them.
+    nonzero: Vec<u32>,
+    spans: Vec<(usize, usize)>,
 }
 
 /// Chooses the levels of `choices` (one frame's BAPs `ids`, at the pose of `frame`) jointly.
@@ -97,21 +100,41 @@ pub(super) fn choose_levels(
         }
     }
     let nearest: Vec<i64> = choices.iter().map(|c| c.level).collect();
-    let mut moved = 0u64;
+    // Each row's non-zero points (a BAP moves only what hangs below its joint) and its norm,
+    // once: the passes then cost what the rows hold.
+    scratch.nonzero.clear();
+    scratch.spans.clear();
+    let mut norms = Vec::with_capacity(choices.len());
+    for i in 0..choices.len() {
+        let row = &jac[i * dim..(i + 1) * dim];
+        let start = scratch.nonzero.len();
+        let mut norm = 0.0;
+        for p in 0..points {
+            let v = &row[3 * p..3 * p + 3];
+            if v.iter().any(|&x| x != 0.0) {
+                scratch.nonzero.push(3 * p as u32);
+                norm += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            }
+        }
+        scratch.spans.push((start, scratch.nonzero.len()));
+        norms.push(norm);
+    }
     for _ in 0..PASSES {
         let mut changed = false;
         for (i, c) in choices.iter_mut().enumerate() {
-            if c.qstep == 0 {
+            let norm = norms[i];
+            if c.qstep == 0 || norm == 0.0 {
                 continue;
             }
             let row = &jac[i * dim..(i + 1) * dim];
-            let (mut dot, mut norm) = (0.0, 0.0);
-            for (&r, &j) in scratch.resid.iter().zip(row) {
-                dot += r * j;
-                norm += j * j;
-            }
-            if norm == 0.0 {
-                continue;
+            let (a, b) = scratch.spans[i];
+            let pts = &scratch.nonzero[a..b];
+            let mut dot = 0.0;
+            for &o in pts {
+                let o = o as usize;
+                dot += scratch.resid[o] * row[o]
+                    + scratch.resid[o + 1] * row[o + 1]
+                    + scratch.resid[o + 2] * row[o + 2];
             }
             // The candidates: the nearest level and the one on either side of it.
             let mut best: Option<(i64, f64, f64)> = None;
@@ -127,8 +150,11 @@ pub(super) fn choose_levels(
                 }
             }
             if let Some((alt, _, delta)) = best {
-                for (r, &j) in scratch.resid.iter_mut().zip(row) {
-                    *r += j * delta;
+                for &o in pts {
+                    let o = o as usize;
+                    for d in 0..3 {
+                        scratch.resid[o + d] += row[o + d] * delta;
+                    }
                 }
                 c.level = alt;
                 changed = true;
@@ -138,8 +164,9 @@ pub(super) fn choose_levels(
             break;
         }
     }
-    for (c, &n) in choices.iter().zip(&nearest) {
-        moved += (c.level != n) as u64;
-    }
-    moved
+    choices
+        .iter()
+        .zip(&nearest)
+        .filter(|(c, n)| c.level != **n)
+        .count() as u64
 }
