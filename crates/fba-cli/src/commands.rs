@@ -520,6 +520,7 @@ pub fn eval(
     input: &Path,
     quant: u8,
     mode: CodingMode,
+    levels: Levels,
     as_json: bool,
     bvh: &BvhInput,
 ) -> Result<()> {
@@ -527,9 +528,11 @@ pub fn eval(
     if m.frames.is_empty() {
         bail!("{}: no frames to evaluate", input.display());
     }
+    let joint = levels == Levels::Joint && mode == CodingMode::Predictive;
     let cfg = EncoderConfig {
         bap_quant: quant,
         frame_rate: m.fps,
+        sensitivity: joint.then(|| m.sensitivity()),
         ..Default::default()
     };
     let (bytes, e) = measure(&m, &cfg, mode).with_context(|| input.display().to_string())?;
@@ -541,6 +544,7 @@ pub fn eval(
             "file": input.display().to_string(),
             "mode": mode.as_str(),
             "quant": quant,
+            "levels": if joint { "joint" } else { "nearest" },
             "frames": m.frames.len(),
             "fps": m.fps,
             "bytes": bytes.len(),
@@ -555,11 +559,12 @@ pub fn eval(
         return Ok(());
     }
     say!(
-        "{}: {} frames at {} fps, {} mode, quant {quant}",
+        "{}: {} frames at {} fps, {} mode, quant {quant}, {} levels",
         input.display(),
         m.frames.len(),
         m.fps,
-        mode.as_str()
+        mode.as_str(),
+        if joint { "joint" } else { "nearest" }
     );
     say!(
         "  bytes {}, {:.1} bits/frame, {:.2} kbps",

@@ -172,6 +172,10 @@ enum Command {
         /// Coding mode of a single-file eval (--corpus evaluates both modes).
         #[arg(long, value_enum, default_value_t = commands::CodingMode::Predictive)]
         mode: commands::CodingMode,
+        /// Level choice of a single-file eval, as `fba encode --levels` (--corpus: fba's rows
+        /// joint, plain_mpeg4 nearest).
+        #[arg(long, value_enum, default_value_t = commands::Levels::Joint)]
+        levels: commands::Levels,
         #[command(flatten)]
         bvh: BvhArgs,
     },
@@ -474,6 +478,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
             report,
             mode,
+            levels,
             bvh,
         } => match (corpus, input) {
             (Some(dir), _) => corpus::eval_corpus(&corpus::CorpusOptions {
@@ -485,7 +490,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }),
             // clap drops `requires` when the input, which conflicts with --corpus, is given.
             (None, Some(_)) if report.is_some() => anyhow::bail!("--report needs --corpus DIR"),
-            (None, Some(input)) => commands::eval(&input, quant, mode, json, &bvh.input()),
+            (None, Some(input)) => commands::eval(&input, quant, mode, levels, json, &bvh.input()),
             (None, None) => anyhow::bail!("fba eval: give an input file or --corpus DIR"),
         },
         Command::Snapshot {
