@@ -188,3 +188,52 @@ fn low_delay_first_period_is_not_a_blind_guess() {
         );
     }
 }
+
+/// A long clip at a rate so low that most BAPs are left out as still: when they start to move
+/// they come back at the next intra plane, which is then larger than the one before; the window
+/// check expects that (before, `dance-short` at 2 kbit/s with joint levels reached 1.10 × the
+/// target). Low delay, both level choices, windows by emission.
+#[test]
+fn low_delay_windows_hold_when_left_out_baps_return() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/bvh/bandai_namco/dataset-1_dance-short_normal_001.bvh");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!(
+            "skipped: {} not found (the shared data is not beside this checkout)",
+            path.display()
+        );
+        return;
+    };
+    let src = fba_formats::bvh::read_bvh(&text).unwrap();
+    let r = fba_formats::retarget::bvh_to_bap(&src, &Default::default()).unwrap();
+    let frames = fba_core::frame::hold_absent(&r.frames);
+    let body = r.bdp.skeleton();
+    let sens = fba_codec::SensitivityRef(std::sync::Arc::new(
+        fba_body::metric::VertexSensitivity::animated(body.clone()),
+    ));
+    for joint in [false, true] {
+        let target = 2.0;
+        let mut enc = Encoder::new(EncoderConfig {
+            frame_rate: r.fps,
+            low_delay: true,
+            target_kbps: Some(target),
+            weights: Some(fba_body::metric::lever_arms(&body)),
+            sensitivity: joint.then(|| sens.clone()),
+            ..Default::default()
+        })
+        .unwrap();
+        let mut sizes = Vec::new();
+        let mut out = Vec::new();
+        for f in &frames {
+            enc.push_frame(f).unwrap();
+            let b = enc.take_bytes();
+            sizes.push(b.len());
+            out.extend(b);
+        }
+        out.extend(enc.finish().unwrap().0);
+        assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
+        let ratio = fba_codec::worst_window_kbps(&sizes, r.fps, 2.0) / target;
+        eprintln!("joint {joint}: worst window {ratio:.4}×");
+        assert!(ratio <= 1.08, "joint {joint}: worst window {ratio:.4}×");
+    }
+}

@@ -108,6 +108,8 @@ pub(super) struct LiveState {
     window: VecDeque<u64>,
     /// Bits of the last intra plane (placement record included): the estimate of the next.
     last_intra_bits: Option<u64>,
+    /// The BAPs the last intra plane coded.
+    last_intra_baps: usize,
 }
 
 impl Default for LiveState {
@@ -124,6 +126,7 @@ impl Default for LiveState {
             boost: vec![1.0; fba_core::NUM_BAPS + 1],
             window: VecDeque::new(),
             last_intra_bits: None,
+            last_intra_baps: 0,
         }
     }
 }
@@ -295,12 +298,23 @@ impl Encoder {
         }
     }
 
-    /// Rate control: whether a new intra plane is expected to fit the window now.
-    fn intra_fits(&self) -> bool {
-        match self.live.last_intra_bits {
-            Some(b) => INTRA_ESTIMATE_MARGIN * b as f64 <= self.window_room(),
-            None => true,
-        }
+    /// Rate control: the expected bits of a new intra plane for `f`: the last one's times
+    /// [`INTRA_ESTIMATE_MARGIN`], more when BAPs the period leaves out as still have started to
+    /// move (they come back with their values and ranges).
+    fn intra_estimate(&self, f: &BapFrame) -> Option<f64> {
+        let b = self.live.last_intra_bits? as f64;
+        let n = self.live.last_intra_baps.max(1) as f64;
+        let back = match &self.live.period {
+            Some(p) => self.left_out_moving(p, f),
+            None => 0,
+        };
+        Some(INTRA_ESTIMATE_MARGIN * b * (n + back as f64) / n)
+    }
+
+    /// Rate control: whether a new intra plane for `f` is expected to fit the window now.
+    fn intra_fits(&self, f: &BapFrame) -> bool {
+        self.intra_estimate(f)
+            .is_none_or(|e| e <= self.window_room())
     }
 
     /// Codes `f`: a P plane of the open period, or a new intra plane.
@@ -318,7 +332,7 @@ impl Encoder {
                 )
             }
         };
-        if new && !force && self.live.period.is_some() && !self.intra_fits() {
+        if new && !force && self.live.period.is_some() && !self.intra_fits(f) {
             // The window has no room for an intra plane yet: the period goes on (or, with a
             // new mask that its P planes cannot carry, the frame repeats the last one).
             self.report.postponed_intra += 1;
@@ -355,6 +369,12 @@ impl Encoder {
     /// Whether a BAP the period leaves out has moved beyond its budget from what the decoder
     /// holds.
     fn left_out_moves(&self, p: &LivePeriod, f: &BapFrame) -> bool {
+        self.left_out_moving(p, f) > 0
+    }
+
+    /// How many BAPs the period leaves out have moved beyond their budget
+    /// ([`Encoder::left_out_moves`]).
+    fn left_out_moving(&self, p: &LivePeriod, f: &BapFrame) -> usize {
         // Eight times beyond its budget after half a period, or 32 times at once: an intra
         // plane costs hundreds of bits (more than a little drift of a BAP that hardly moved),
         // so a brief excursion waits (measured on the corpus: BENCHMARKS.md, *Low delay*).
@@ -363,7 +383,7 @@ impl Encoder {
             2 * p.frames >= p.len && (self.cfg.target_kbps.is_none() || self.bucket >= 0.0);
         p.watch
             .iter()
-            .any(|id| match self.decoded[id.index() as usize] {
+            .filter(|&id| match self.decoded[id.index() as usize] {
                 None => true,
                 Some(h) => {
                     let tol = tolerance(&self.cfg, id, self.cfg.scaling.qstep(id, p.q));
@@ -371,6 +391,7 @@ impl Encoder {
                     dev > far * tol || (settled && dev > near * tol)
                 }
             })
+            .count()
     }
 
     /// Before a start code: recodes the last P plane as an intra plane when a literal reader
@@ -563,6 +584,7 @@ impl Encoder {
         self.write_intra_plane(q, mask, [i_max, i_min, p_max, p_min], &intra, new_placement);
         let spent = self.abs_pos() - start;
         self.live.last_intra_bits = Some(spent);
+        self.live.last_intra_baps = tracks.len();
         self.spend(spent);
         for t in &tracks {
             let out = t.rec + self.placement.offset(t.id) - t.delta;
@@ -621,7 +643,7 @@ impl Encoder {
                         .live
                         .last_intra_bits
                         .is_some_and(|b| 3.0 * b as f64 <= self.window_room());
-                if rate && !((far || t.held >= 2 || learning) && self.intra_fits()) {
+                if rate && !((far || t.held >= 2 || learning) && self.intra_fits(f)) {
                     // With a rate, an intra plane costs hundreds of bits (its four range sets,
                     // DECISIONS §5): take the range's bound now and let the closed loop bring
                     // the rest over the next frames; the next period's range for this BAP is
@@ -696,7 +718,7 @@ impl Encoder {
         let rel = start - self.live.taken_bits;
         let (bits, mut hazard) = self.write_live_p(&levels);
         let mut room = self.window_room();
-        if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.live.last_intra_bits)
+        if let (Some(p), Some(intra)) = (self.live.period.as_ref(), self.intra_estimate(f))
             && p.frames > p.len + self.period
         {
             // An intra plane has waited a whole period for room: P planes leave it that room
@@ -705,7 +727,7 @@ impl Encoder {
             // corpus that repeated frames at the end of fast first periods (walk-left at 4
             // kbit/s: 11 frames, 78 cm), and without it p99 at 2 / 4 kbit/s went from 17.9 /
             // 6.73 to 17.8 / 6.46 cm, the chatting actor unchanged.
-            room -= INTRA_ESTIMATE_MARGIN * intra as f64;
+            room -= intra;
         }
         if !force && bits as f64 > room {
             // Over the window's cap: hold the BAPs whose hold costs the least (lever-arm weight
