@@ -265,8 +265,10 @@ fn quant_for_error(
         let e0 = at(0)?;
         if e0.p99_cm > cm {
             bail!(
-                "even unquantised coding leaves a p99 error of {:.4} cm, above --max-error {cm}",
-                e0.p99_cm
+                "the finest coding leaves a p99 error of {:.4} cm, above --max-error {cm} \
+                 (bap_quant 1; unquantised coding, bap_quant 0, holds only ±1860 units and \
+                 falls back to 1 for such motion)",
+                e0.p99_cm.min(e1.p99_cm)
             );
         }
         return Ok((0, e0));
