@@ -101,6 +101,9 @@ struct Row {
     mode: Mode,
     /// The `bap_quant` it codes at, when it has one.
     quant: Option<u8>,
+    /// Predictive rows: "joint" (`EncoderConfig::sensitivity`, applied up to
+    /// `JOINT_MAX_QUANT`) or "nearest"; other rows none.
+    levels: Option<&'static str>,
     bytes: u64,
     err: ErrorStats,
 }
@@ -292,6 +295,11 @@ fn fba_row(
             method,
             mode: Mode::Predictive,
             quant,
+            levels: Some(if cfg.sensitivity.is_some() {
+                "joint"
+            } else {
+                "nearest"
+            }),
             bytes: bytes.len() as u64,
             err,
         },
@@ -317,6 +325,7 @@ fn segment_row(
         method,
         mode: Mode::Segment,
         quant,
+        levels: None,
         bytes: bytes.len() as u64,
         err,
     })
@@ -361,6 +370,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         method: "raw_f32".into(),
         mode: Mode::Raw,
         quant: None,
+        levels: None,
         bytes: 4 * animated.count() as u64 * frames,
         err: float_err,
     });
@@ -368,6 +378,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         method: "paper_masked_f32".into(),
         mode: Mode::Masked,
         quant: None,
+        levels: None,
         bytes: masked_bits(held, &animated).div_ceil(8),
         err: float_err,
     });
@@ -404,6 +415,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
             method: method.into(),
             mode: Mode::Text,
             quant: None,
+            levels: None,
             bytes: bytes as u64,
             err,
         });
@@ -463,6 +475,7 @@ fn eval_clip(meter: &Meter, name: &str, fps: f64, quant: u8) -> Result<Vec<Row>>
         method: "entropy_floor".into(),
         mode: Mode::Entropy,
         quant: Some(quant),
+        levels: None,
         bytes: (h / 8.0).ceil() as u64,
         err: plain_err,
     });
@@ -478,6 +491,7 @@ fn json_row(clip: &Clip, r: &Row) -> Value {
         "method": r.method,
         "mode": r.mode.as_str(),
         "quant": r.quant,
+        "levels": r.levels,
         "frames": clip.frames,
         "fps": clip.fps,
         "bytes": r.bytes,

@@ -210,6 +210,10 @@ fn corpus_json_has_every_method_per_clip_and_in_total() {
         assert!(f(of("fba_q1"), "bytes") >= f(of("fba_q31"), "bytes"));
         assert!(f(of("seg_q1"), "bytes") >= f(of("seg_q31"), "bytes"));
         assert_eq!(of("seg_q1")["mode"], "segment");
+        // fba's rows choose levels jointly; the linear reference rounds each BAP.
+        assert_eq!(of("fba_default")["levels"], "joint");
+        assert_eq!(of("plain_mpeg4")["levels"], "nearest");
+        assert!(of("seg_q1")["levels"].is_null());
     }
 
     for m in METHODS {
