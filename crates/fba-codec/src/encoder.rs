@@ -222,6 +222,9 @@ pub struct Encoder {
     decoded: Vec<Option<i64>>,
     /// Rate control: the BAPs to code in the period being encoded (`None`: all).
     period_mask: Option<BapMask>,
+    /// Rate control: this period rounds its levels although `sensitivity` is set (see
+    /// [`Encoder::encode_period_rate`]).
+    round_period: bool,
     /// Rate control: bits saved (positive) or overspent so far.
     bucket: f64,
     /// Rate control: the quantiser of the last period.
@@ -311,6 +314,7 @@ impl Encoder {
             report: EncodeReport::default(),
             decoded: vec![None; fba_core::NUM_BAPS + 1],
             period_mask: None,
+            round_period: false,
             bucket: 0.0,
             last_rate_quant: 8,
             live: live::LiveState::default(),
@@ -574,7 +578,7 @@ impl Encoder {
     /// At `bap_quant` up to [`joint::JOINT_MAX_QUANT`], without `tolerance_cm`.
     fn joint_choice(&self, bap_quant: u8) -> Option<&dyn Sensitivity> {
         match (&self.cfg.sensitivity, self.cfg.tolerance_cm) {
-            (Some(s), None) if joint::applies(bap_quant) => Some(&*s.0),
+            (Some(s), None) if joint::applies(bap_quant) && !self.round_period => Some(&*s.0),
             _ => None,
         }
     }
@@ -796,7 +800,20 @@ impl Encoder {
                 self.price(frames, is_last, q, false, m)
             }
         };
-        let (q, k, m, _) = rate_choice(&cfg, start, budget, &strays, &mut price)?;
+        let (mut q, k, mut m, _) = rate_choice(&cfg, start, budget, &strays, &mut price)?;
+        // Joint levels cost more bits than rounding at the same step, and stop above
+        // JOINT_MAX_QUANT: when the finest joint step did not fit, the same step rounded (cheaper)
+        // comes before the next step up (without it, clips landed up to 25 % under 4 kbit/s).
+        if self.cfg.sensitivity.is_some() && k == 1 && q == JOINT_MAX_QUANT + 1 {
+            self.round_period = true;
+            let mr = moving_mask(&cfg, &strays, q - 1);
+            if self.price(frames, is_last, q - 1, false, &mr)? <= budget {
+                q -= 1;
+                m = mr;
+            } else {
+                self.round_period = false;
+            }
+        }
         let held = (k > 1).then(|| subsample(frames, k, is_last));
         let skip = k > 1;
         let frames = held.as_deref().unwrap_or(frames);
@@ -807,6 +824,7 @@ impl Encoder {
         self.period_mask = Some(m);
         let res = self.encode_period_plain(frames, is_last);
         self.period_mask = None;
+        self.round_period = false;
         (self.cfg.bap_quant, self.cfg.skip_unchanged) = saved;
         res?;
         self.report.rate_quants[q as usize] += 1;
@@ -912,6 +930,17 @@ fn emulates_start_code(w: &BitWriter, start: u64) -> bool {
 /// period so coded. `strays`:
 /// how far each BAP of the input strays from what the decoder holds; a BAP within its budget
 /// is left out at no cost.
+/// The BAPs of `strays` that stray beyond their budget at `q` (rate control codes those).
+fn moving_mask(cfg: &EncoderConfig, strays: &[(BapId, i64)], q: u8) -> BapMask {
+    let mut m = BapMask::empty();
+    for &(id, d) in strays {
+        if d > tolerance(cfg, id, cfg.scaling.qstep(id, q)) {
+            m.insert(id);
+        }
+    }
+    m
+}
+
 fn rate_choice(
     cfg: &EncoderConfig,
     start: u8,
@@ -927,15 +956,7 @@ fn rate_choice(
             .unwrap_or(1.0) as f64
     };
     let stray = |id: BapId| strays.iter().find(|s| s.0 == id).map(|s| s.1).unwrap_or(0);
-    let moving = |q: u8| -> BapMask {
-        let mut m = BapMask::empty();
-        for &(id, d) in strays {
-            if d > tolerance(cfg, id, cfg.scaling.qstep(id, q)) {
-                m.insert(id);
-            }
-        }
-        m
-    };
+    let moving = |q: u8| moving_mask(cfg, strays, q);
     let m = moving(start);
     if price(start, 1, &m)? <= budget {
         let mut choice = (start, 1, m, m);
