@@ -159,6 +159,22 @@ pub struct VertexSensitivity {
     body: Skeleton,
     /// `None`: the joints each frame's animated BAPs drive ([`measured_joints`]).
     joints: Option<Vec<JointId>>,
+    /// With fixed `joints`: for each skeleton joint, the measured joints at or below it.
+    below: Option<Vec<Vec<usize>>>,
+}
+
+/// For each skeleton joint, the positions in `joints` of the joints at or below it.
+fn joints_below(joints: &[JointId]) -> Vec<Vec<usize>> {
+    let defs = crate::skeleton::default_joints();
+    let mut below: Vec<Vec<usize>> = vec![Vec::new(); defs.len()];
+    for (k, &m) in joints.iter().enumerate() {
+        let mut a = Some(m);
+        while let Some(x) = a {
+            below[x].push(k);
+            a = defs[x].parent;
+        }
+    }
+    below
 }
 
 impl VertexSensitivity {
@@ -166,6 +182,7 @@ impl VertexSensitivity {
     pub fn new(body: Skeleton, joints: Vec<JointId>) -> VertexSensitivity {
         VertexSensitivity {
             body,
+            below: Some(joints_below(&joints)),
             joints: Some(joints),
         }
     }
@@ -173,7 +190,11 @@ impl VertexSensitivity {
     /// The vertices of the joints each frame's animated BAPs drive, on `body`: for a live
     /// sender, which does not know its mask in advance.
     pub fn animated(body: Skeleton) -> VertexSensitivity {
-        VertexSensitivity { body, joints: None }
+        VertexSensitivity {
+            body,
+            joints: None,
+            below: None,
+        }
     }
 
     /// Fills `out` with, for each of `ids`, the object-space displacement in cm of each
@@ -191,20 +212,23 @@ impl VertexSensitivity {
         use crate::skeleton::default_joints;
         let pose = forward_kinematics(&self.body, frame);
         let to_obj = pose.rotation[0].transpose();
-        let own;
-        let joints: &[JointId] = match &self.joints {
-            Some(j) => j,
-            None => {
+        let (own, own_below);
+        let (joints, below): (&[JointId], &[Vec<usize>]) = match (&self.joints, &self.below) {
+            (Some(j), Some(b)) => (j, b),
+            _ => {
                 own = measured_joints(frame.mask());
-                &own
+                own_below = joints_below(&own);
+                (&own, &own_below)
             }
         };
+        // Vertices in object space: a rotation keeps cross products, so the motion about a
+        // world axis is computed there directly.
         let verts: Vec<[DVec3; 3]> = joints
             .iter()
             .map(|&j| {
                 let r = pose.rotation[j];
                 let c = pose.position[j];
-                [DVec3::X, DVec3::Y, DVec3::Z].map(|a| c + r * (a * SHELL_M))
+                [DVec3::X, DVec3::Y, DVec3::Z].map(|a| pose.to_object(c + r * (a * SHELL_M)))
             })
             .collect();
         let points = 3 * joints.len();
@@ -212,15 +236,8 @@ impl VertexSensitivity {
         out.clear();
         out.resize(dim * ids.len(), 0.0);
         let defs = default_joints();
-        // For each skeleton joint, the measured joints at or below it (by position in `joints`).
-        let mut below: Vec<Vec<usize>> = vec![Vec::new(); defs.len()];
-        for (k, &m) in joints.iter().enumerate() {
-            let mut a = Some(m);
-            while let Some(x) = a {
-                below[x].push(k);
-                a = defs[x].parent;
-            }
-        }
+        // cm per 1e-5 rad.
+        let scale = crate::pose::RAD_PER_UNIT * 100.0;
         for (row, &id) in out.chunks_exact_mut(dim).zip(ids) {
             let (Some(j), Motion::Rotation(axis)) = (joint_of(id), motion(id)) else {
                 continue;
@@ -241,12 +258,11 @@ impl VertexSensitivity {
                     r *= bap_rotation(bid, v);
                 }
             }
-            let w = r * axis;
-            let centre = pose.position[j];
+            let w = to_obj * (r * axis) * scale;
+            let centre = pose.to_object(pose.position[j]);
             for &k in &below[j] {
                 for (a, v) in verts[k].iter().enumerate() {
-                    // cm per 1e-5 rad.
-                    let d = to_obj * w.cross(*v - centre) * (crate::pose::RAD_PER_UNIT * 100.0);
+                    let d = w.cross(*v - centre);
                     let o = 9 * k + 3 * a;
                     row[o..o + 3].copy_from_slice(&[d.x, d.y, d.z]);
                 }

@@ -86,19 +86,6 @@ pub(super) fn choose_levels(
         return 0;
     }
     let jac = &scratch.jac;
-    // The error each BAP leaves (in BAP units) and the displacement it sums to.
-    let err = |c: &Choice| (c.target - c.level * c.qstep) as f64;
-    scratch.resid.clear();
-    scratch.resid.resize(dim, 0.0);
-    for (i, c) in choices.iter().enumerate() {
-        let e = err(c);
-        if e != 0.0 {
-            let row = &jac[i * dim..(i + 1) * dim];
-            for (r, &j) in scratch.resid.iter_mut().zip(row) {
-                *r += j * e;
-            }
-        }
-    }
     let nearest: Vec<i64> = choices.iter().map(|c| c.level).collect();
     // Each row's non-zero points (a BAP moves only what hangs below its joint) and its norm,
     // once: the passes then cost what the rows hold.
@@ -118,6 +105,22 @@ pub(super) fn choose_levels(
         }
         scratch.spans.push((start, scratch.nonzero.len()));
         norms.push(norm);
+    }
+    // The error each BAP leaves (in BAP units) and the displacement it sums to.
+    scratch.resid.clear();
+    scratch.resid.resize(dim, 0.0);
+    for (i, c) in choices.iter().enumerate() {
+        let e = (c.target - c.level * c.qstep) as f64;
+        if e != 0.0 {
+            let row = &jac[i * dim..(i + 1) * dim];
+            let (a, b) = scratch.spans[i];
+            for &o in &scratch.nonzero[a..b] {
+                let o = o as usize;
+                for d in 0..3 {
+                    scratch.resid[o + d] += row[o + d] * e;
+                }
+            }
+        }
     }
     for _ in 0..PASSES {
         let mut changed = false;
