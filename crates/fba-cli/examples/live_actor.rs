@@ -14,7 +14,6 @@ use fba_body::metric::{ErrorAccumulator, lever_arms};
 use fba_body::skeleton::{NUM_JOINTS, Skeleton};
 use fba_codec::{EncoderConfig, decode, worst_window_kbps};
 use fba_control::actor::Actor;
-use fba_control::skills::Skill;
 use fba_core::BapFrame;
 use fba_core::demo::DemoBody;
 
@@ -31,23 +30,7 @@ fn conversation(fps: f64) -> Vec<BapFrame> {
         "maybe",
         "bye",
     ];
-    let (mut t, mut next, mut line) = (0.0f64, 1.0f64, 0usize);
-    (0..1000u32)
-        .map(|i| {
-            let dt = if i == 0 { 0.0 } else { 1.0 / fps };
-            t += dt;
-            if !actor.speaking() && t >= next {
-                let r = if line == 0 {
-                    actor.greet()
-                } else {
-                    actor.hear(lines[(line - 1) % lines.len()])
-                };
-                line += 1;
-                next = t + r.duration + 2.0;
-            }
-            actor.step(dt).to_frame(i, &mask)
-        })
-        .collect()
+    actor.converse(&lines, 1000, fps, &mask, 2.0)
 }
 
 fn main() {

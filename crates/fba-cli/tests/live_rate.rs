@@ -7,7 +7,6 @@ use fba_body::metric::{ErrorAccumulator, lever_arms};
 use fba_body::skeleton::{NUM_JOINTS, Skeleton};
 use fba_codec::{Encoder, EncoderConfig, decode};
 use fba_control::actor::Actor;
-use fba_control::skills::Skill;
 use fba_core::demo::DemoBody;
 
 #[test]
@@ -21,22 +20,7 @@ fn a_chatting_actor_keeps_its_windows_and_its_gestures_at_6_kbps() {
         "Maybe I work too much.",
         "Yes, I think so.",
     ];
-    let (mut t, mut next, mut line) = (0.0f64, 1.0f64, 0usize);
-    let mut frames = Vec::new();
-    for i in 0..600u32 {
-        let dt = if i == 0 { 0.0 } else { 1.0 / fps };
-        t += dt;
-        if !actor.speaking() && t >= next {
-            let r = if line == 0 {
-                actor.greet()
-            } else {
-                actor.hear(lines[(line - 1) % lines.len()])
-            };
-            line += 1;
-            next = t + r.duration + 2.0;
-        }
-        frames.push(actor.step(dt).to_frame(i, &mask));
-    }
+    let frames = actor.converse(&lines, 600, fps, &mask, 2.0);
     let body = Skeleton::hanim();
     let target = 6.0;
     let mut enc = Encoder::new(EncoderConfig {

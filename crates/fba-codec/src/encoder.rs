@@ -29,8 +29,8 @@ mod live;
 use fba_core::bap::wrap_angle;
 use fba_core::bits::{BitWriter, start_code};
 use fba_core::{BapFrame, BapId, BapMask, GROUPS};
-use joint::{Choice, JointScratch, choose_levels};
 pub use joint::{JOINT_MAX_QUANT, Sensitivity, SensitivityRef};
+use joint::{JointScratch, choose_in_place};
 
 /// Encoder settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -483,21 +483,15 @@ impl Encoder {
             intra_levels.push(l);
         }
         if let Some(sens) = joint {
-            let mut choices: Vec<Choice> = tracks
-                .iter()
-                .zip(&intra_levels)
-                .map(|(t, &l)| Choice {
-                    target: t.x[0],
-                    qstep: t.qstep,
-                    level: l,
-                    lo: -lmax,
-                    hi: lmax,
-                })
-                .collect();
-            joint_levels += choose_levels(sens, &frames[0], &ids, &mut choices, &mut scratch);
-            for (l, c) in intra_levels.iter_mut().zip(&choices) {
-                *l = c.level;
-            }
+            let spec = |i: usize| (tracks[i].x[0], tracks[i].qstep, -lmax, lmax);
+            joint_levels += choose_in_place(
+                sens,
+                &frames[0],
+                &ids,
+                &mut intra_levels,
+                spec,
+                &mut scratch,
+            );
         }
         let mut rec: Vec<i64> = tracks
             .iter()
@@ -519,22 +513,9 @@ impl Encoder {
                 levels.push(l);
             }
             if let Some(sens) = joint {
-                let mut choices: Vec<Choice> = tracks
-                    .iter()
-                    .zip(&levels)
-                    .enumerate()
-                    .map(|(i, (t, &l))| Choice {
-                        target: t.x[ti] - rec[i],
-                        qstep: t.qstep,
-                        level: l,
-                        lo: -lmax,
-                        hi: lmax,
-                    })
-                    .collect();
-                joint_levels += choose_levels(sens, &frames[ti], &ids, &mut choices, &mut scratch);
-                for (l, c) in levels.iter_mut().zip(&choices) {
-                    *l = c.level;
-                }
+                let spec = |i: usize| (tracks[i].x[ti] - rec[i], tracks[i].qstep, -lmax, lmax);
+                joint_levels +=
+                    choose_in_place(sens, &frames[ti], &ids, &mut levels, spec, &mut scratch);
             }
             for (i, t) in tracks.iter().enumerate() {
                 rec[i] += dequantise(levels[i], t.qstep);

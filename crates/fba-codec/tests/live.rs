@@ -2,6 +2,7 @@
 //! the frame arrives, decodes within half a step, and holds the bit rate from the frames seen.
 
 use fba_codec::{Decoded, Encoder, EncoderConfig, StreamingDecoder, decode, quant::qstep};
+use fba_core::BapFrame;
 use fba_core::demo::{DemoBody, demo_motion};
 
 #[test]
@@ -106,6 +107,22 @@ fn low_delay_rate_stays_near_the_target() {
     }
 }
 
+/// Codes `frames` frame by frame at `cfg` (bytes counted when `take_bytes` hands them out),
+/// checks that every frame decodes, and returns the worst 2-second window over `target` kbit/s.
+fn worst_window(frames: &[BapFrame], cfg: &EncoderConfig, target: f64) -> f64 {
+    let mut enc = Encoder::new(cfg.clone()).unwrap();
+    let (mut sizes, mut out) = (Vec::new(), Vec::new());
+    for f in frames {
+        enc.push_frame(f).unwrap();
+        let b = enc.take_bytes();
+        sizes.push(b.len());
+        out.extend(b);
+    }
+    out.extend(enc.finish().unwrap().0);
+    assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
+    fba_codec::worst_window_kbps(&sizes, cfg.frame_rate, 2.0) / target
+}
+
 /// With a rate and no look-ahead, no 2-second window of output (bytes counted when
 /// `take_bytes` hands them out, frame by frame) goes over the target by more than 10 %, on
 /// generated motion with known content: a still body, one arm waving, the whole body moving.
@@ -127,24 +144,13 @@ fn low_delay_windows_stay_within_the_target() {
     let full = demo_motion(DemoBody::Full, 400, fps);
     for (name, frames) in [("still", &still), ("arm", &arm), ("full", &full)] {
         for target in [2.0, 4.0, 8.0, 16.0, 32.0] {
-            let mut enc = Encoder::new(EncoderConfig {
+            let cfg = EncoderConfig {
                 frame_rate: fps,
                 low_delay: true,
                 target_kbps: Some(target),
                 ..Default::default()
-            })
-            .unwrap();
-            let mut sizes = Vec::new();
-            let mut out = Vec::new();
-            for f in frames.iter() {
-                enc.push_frame(f).unwrap();
-                let b = enc.take_bytes();
-                sizes.push(b.len());
-                out.extend(b);
-            }
-            out.extend(enc.finish().unwrap().0);
-            assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
-            let ratio = fba_codec::worst_window_kbps(&sizes, fps, 2.0) / target;
+            };
+            let ratio = worst_window(frames, &cfg, target);
             assert!(
                 ratio <= 1.10,
                 "{name} at {target} kbit/s: worst window {ratio:.3}×"
@@ -213,26 +219,15 @@ fn low_delay_windows_hold_when_left_out_baps_return() {
     ));
     for joint in [false, true] {
         let target = 2.0;
-        let mut enc = Encoder::new(EncoderConfig {
+        let cfg = EncoderConfig {
             frame_rate: r.fps,
             low_delay: true,
             target_kbps: Some(target),
             weights: Some(fba_body::metric::lever_arms(&body)),
             sensitivity: joint.then(|| sens.clone()),
             ..Default::default()
-        })
-        .unwrap();
-        let mut sizes = Vec::new();
-        let mut out = Vec::new();
-        for f in &frames {
-            enc.push_frame(f).unwrap();
-            let b = enc.take_bytes();
-            sizes.push(b.len());
-            out.extend(b);
-        }
-        out.extend(enc.finish().unwrap().0);
-        assert_eq!(decode(&out).unwrap().frames.len(), frames.len());
-        let ratio = fba_codec::worst_window_kbps(&sizes, r.fps, 2.0) / target;
+        };
+        let ratio = worst_window(&frames, &cfg, target);
         eprintln!("joint {joint}: worst window {ratio:.4}×");
         assert!(ratio <= 1.08, "joint {joint}: worst window {ratio:.4}×");
     }

@@ -310,3 +310,33 @@ fn odd_input_never_panics() {
         assert!(!r.text.is_empty(), "{input:?}");
     }
 }
+
+/// `Actor::converse`: the frames asked for, numbered from 0 and carrying the mask; still before
+/// the greeting at one second, moving after it (the greeting waves).
+#[test]
+fn a_scripted_conversation_greets_after_one_second() {
+    let mask = fba_core::demo::DemoBody::Full.mask();
+    let mut actor = Actor::with_default_script(1).unwrap();
+    let frames = actor.converse(&["Hello", "bye"], 100, 25.0, &mask, 2.0);
+    assert_eq!(frames.len(), 100);
+    assert!(
+        frames
+            .iter()
+            .enumerate()
+            .all(|(i, f)| f.number == i as u32 && *f.mask() == mask)
+    );
+    let shoulder = BapId::from_name("r_shoulder_abduct").unwrap();
+    let spread = |r: std::ops::Range<usize>| {
+        let v: Vec<i32> = frames[r]
+            .iter()
+            .map(|f| f.value_or_default(shoulder))
+            .collect();
+        v.iter().max().unwrap() - v.iter().min().unwrap()
+    };
+    assert!(
+        spread(30..100) > 4 * spread(0..25).max(100),
+        "{} vs {}",
+        spread(30..100),
+        spread(0..25)
+    );
+}

@@ -36,15 +36,15 @@ impl PartialEq for SensitivityRef {
 const PASSES: usize = 3;
 
 /// One BAP of the frame being chosen.
-pub(super) struct Choice {
+struct Choice {
     /// What the level must code: the input less the decoder's previous value, BAP units.
-    pub target: i64,
-    pub qstep: i64,
+    target: i64,
+    qstep: i64,
     /// The level, rounded on entry; on return, the joint choice.
-    pub level: i64,
+    level: i64,
     /// The levels it may take.
-    pub lo: i64,
-    pub hi: i64,
+    lo: i64,
+    hi: i64,
 }
 
 /// The coarsest `bap_quant` the joint choice works at; above it, levels are rounded. At coarse
@@ -70,9 +70,41 @@ pub(super) struct JointScratch {
     spans: Vec<(usize, usize)>,
 }
 
+/// Chooses one frame's `levels` (rounded on entry) jointly, in place: BAP `ids[i]` codes
+/// `spec(i) = (target, qstep, lo, hi)`, the difference from the decoder's value in BAP units, at
+/// its step, within the levels it may take. Returns the number of levels moved off the nearest.
+pub(super) fn choose_in_place(
+    sens: &dyn Sensitivity,
+    frame: &BapFrame,
+    ids: &[BapId],
+    levels: &mut [i64],
+    spec: impl Fn(usize) -> (i64, i64, i64, i64),
+    scratch: &mut JointScratch,
+) -> u64 {
+    let mut choices: Vec<Choice> = levels
+        .iter()
+        .enumerate()
+        .map(|(i, &level)| {
+            let (target, qstep, lo, hi) = spec(i);
+            Choice {
+                target,
+                qstep,
+                level,
+                lo,
+                hi,
+            }
+        })
+        .collect();
+    let moved = choose_levels(sens, frame, ids, &mut choices, scratch);
+    for (l, c) in levels.iter_mut().zip(&choices) {
+        *l = c.level;
+    }
+    moved
+}
+
 /// Chooses the levels of `choices` (one frame's BAPs `ids`, at the pose of `frame`) jointly.
 /// Returns the number of levels moved off the nearest.
-pub(super) fn choose_levels(
+fn choose_levels(
     sens: &dyn Sensitivity,
     frame: &BapFrame,
     ids: &[BapId],

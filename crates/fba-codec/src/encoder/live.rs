@@ -508,77 +508,71 @@ impl Encoder {
         }
         if let Some(sens) = self.joint_choice(q) {
             let ids: Vec<BapId> = pre.iter().map(|p| p.0).collect();
-            let mut choices: Vec<joint::Choice> = pre
-                .iter()
-                .map(|&(id, qs, delta, l)| joint::Choice {
-                    target: f.value_or_default(id) as i64 - placement.offset(id) + delta,
-                    qstep: qs,
-                    level: l,
-                    lo: -lmax,
-                    hi: lmax,
-                })
-                .collect();
-            let mut scratch = joint::JointScratch::default();
+            let mut levels: Vec<i64> = pre.iter().map(|p| p.3).collect();
+            let spec = |i: usize| {
+                let (id, qs, delta, _) = pre[i];
+                let x = f.value_or_default(id) as i64 - placement.offset(id) + delta;
+                (x, qs, -lmax, lmax)
+            };
+            let mut scratch = JointScratch::default();
             self.report.joint_levels +=
-                joint::choose_levels(sens, f, &ids, &mut choices, &mut scratch);
-            for (p, c) in pre.iter_mut().zip(&choices) {
-                p.3 = c.level;
+                choose_in_place(sens, f, &ids, &mut levels, spec, &mut scratch);
+            for (p, l) in pre.iter_mut().zip(levels) {
+                p.3 = l;
             }
         }
-        {
-            for &(id, qs, delta, l) in &pre {
-                // P ranges from the history's step-to-step motion, with a margin.
-                let (mut lo, mut hi) = (0i64, 0i64);
-                for w in history.windows(k + 1) {
-                    let d = w[k].value_or_default(id) as i64 - w[0].value_or_default(id) as i64;
-                    let lv = quantise(d, qs);
-                    lo = lo.min(lv);
-                    hi = hi.max(lv);
-                }
-                if history.len() < k + 1 {
-                    let n = default_need(id, qs);
-                    (lo, hi) = (-n, n);
-                }
-                // With a rate: both ways (a joint that went one way in the last second comes
-                // back), RATE_RANGE_GROW times the history's motion and at least
-                // RATE_RANGE_FLOOR per second. Wide ranges cost little (a few per cent of the P
-                // bits, BENCHMARKS.md) and a motion that outruns its range costs a lag or an
-                // intra plane. Without a rate, 1.5 times the history's motion.
-                let rate = self.cfg.target_kbps.is_some();
-                let boost = &mut self.live.boost[id.index() as usize];
-                let grow = *boost * if rate { RATE_RANGE_GROW } else { 1.5 };
-                *boost = (*boost * 0.8).max(1.0);
-                let widen = |v: i64| (v as f64 * grow).ceil() as i64 + MIN_P_LEVELS;
-                let (lo, hi, floor) = if rate {
-                    let unit = if id.is_angle() { 1e5 } else { 1e3 };
-                    let floor = (RATE_RANGE_FLOOR * unit / self.cfg.frame_rate / qs.max(1) as f64)
-                        .ceil() as i64;
-                    let m = hi.max(-lo);
-                    (-m, m, floor)
-                } else {
-                    (lo, hi, 0)
-                };
-                let hi = widen(hi).max(floor).min(lmax);
-                let lo = -widen(-lo).max(floor).min(lmax);
-                let v = |need: i64| sc.range_v_for(need, q).expect("need ≤ max_level") as u8;
-                let s = id.slot();
-                i_max[s] = v(l.max(0));
-                i_min[s] = v((-l).max(0));
-                p_max[s] = v(hi);
-                p_min[s] = v(-lo);
-                let b = |vv: u8| sc.range_bound(vv as u32, q);
-                intra.push((-b(i_min[s]), b(i_max[s]), l));
-                tracks.push(LiveTrack {
-                    id,
-                    qstep: qs,
-                    tol: tolerance(&self.cfg, id, qs),
-                    lo: -b(p_min[s]),
-                    hi: b(p_max[s]),
-                    rec: dequantise(l, qs),
-                    delta,
-                    held: 0,
-                });
+        for &(id, qs, delta, l) in &pre {
+            // P ranges from the history's step-to-step motion, with a margin.
+            let (mut lo, mut hi) = (0i64, 0i64);
+            for w in history.windows(k + 1) {
+                let d = w[k].value_or_default(id) as i64 - w[0].value_or_default(id) as i64;
+                let lv = quantise(d, qs);
+                lo = lo.min(lv);
+                hi = hi.max(lv);
             }
+            if history.len() < k + 1 {
+                let n = default_need(id, qs);
+                (lo, hi) = (-n, n);
+            }
+            // With a rate: both ways (a joint that went one way in the last second comes
+            // back), RATE_RANGE_GROW times the history's motion and at least
+            // RATE_RANGE_FLOOR per second. Wide ranges cost little (a few per cent of the P
+            // bits, BENCHMARKS.md) and a motion that outruns its range costs a lag or an
+            // intra plane. Without a rate, 1.5 times the history's motion.
+            let rate = self.cfg.target_kbps.is_some();
+            let boost = &mut self.live.boost[id.index() as usize];
+            let grow = *boost * if rate { RATE_RANGE_GROW } else { 1.5 };
+            *boost = (*boost * 0.8).max(1.0);
+            let widen = |v: i64| (v as f64 * grow).ceil() as i64 + MIN_P_LEVELS;
+            let (lo, hi, floor) = if rate {
+                let unit = if id.is_angle() { 1e5 } else { 1e3 };
+                let floor = (RATE_RANGE_FLOOR * unit / self.cfg.frame_rate / qs.max(1) as f64)
+                    .ceil() as i64;
+                let m = hi.max(-lo);
+                (-m, m, floor)
+            } else {
+                (lo, hi, 0)
+            };
+            let hi = widen(hi).max(floor).min(lmax);
+            let lo = -widen(-lo).max(floor).min(lmax);
+            let v = |need: i64| sc.range_v_for(need, q).expect("need ≤ max_level") as u8;
+            let s = id.slot();
+            i_max[s] = v(l.max(0));
+            i_min[s] = v((-l).max(0));
+            p_max[s] = v(hi);
+            p_min[s] = v(-lo);
+            let b = |vv: u8| sc.range_bound(vv as u32, q);
+            intra.push((-b(i_min[s]), b(i_max[s]), l));
+            tracks.push(LiveTrack {
+                id,
+                qstep: qs,
+                tol: tolerance(&self.cfg, id, qs),
+                lo: -b(p_min[s]),
+                hi: b(p_max[s]),
+                rec: dequantise(l, qs),
+                delta,
+                held: 0,
+            });
         }
         let start = self.abs_pos();
         self.write_intra_plane(q, mask, [i_max, i_min, p_max, p_min], &intra, new_placement);
@@ -667,25 +661,14 @@ impl Encoder {
         if let Some(sens) = self.joint_choice(p.q) {
             // Joint level choice (`joint`): within each BAP's range.
             let ids: Vec<BapId> = p.tracks.iter().map(|t| t.id).collect();
-            let mut choices: Vec<joint::Choice> = p
-                .tracks
-                .iter()
-                .zip(&levels)
-                .map(|(t, &l)| joint::Choice {
-                    target: f.value_or_default(t.id) as i64 - self.placement.offset(t.id) + t.delta
-                        - t.rec,
-                    qstep: t.qstep,
-                    level: l,
-                    lo: t.lo,
-                    hi: t.hi,
-                })
-                .collect();
-            let mut scratch = joint::JointScratch::default();
+            let spec = |i: usize| {
+                let t = &p.tracks[i];
+                let x = f.value_or_default(t.id) as i64 - self.placement.offset(t.id) + t.delta;
+                (x - t.rec, t.qstep, t.lo, t.hi)
+            };
+            let mut scratch = JointScratch::default();
             self.report.joint_levels +=
-                joint::choose_levels(sens, f, &ids, &mut choices, &mut scratch);
-            for (l, c) in levels.iter_mut().zip(&choices) {
-                *l = c.level;
-            }
+                choose_in_place(sens, f, &ids, &mut levels, spec, &mut scratch);
         }
         let p = self.live.period.as_mut().expect("a period is open");
         for (t, &l) in p.tracks.iter_mut().zip(&levels) {

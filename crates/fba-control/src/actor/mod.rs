@@ -306,6 +306,37 @@ impl Actor {
         self.t < self.speaking_until
     }
 
+    /// `frames` frames of a scripted conversation at `fps`, as a user would hold it: the
+    /// greeting after one second, then each of `lines` in turn (round again when they run out),
+    /// each typed `pause_s` after the last reply ended; the actor idles in between. Frames carry
+    /// `mask`, numbered from 0.
+    pub fn converse(
+        &mut self,
+        lines: &[&str],
+        frames: u32,
+        fps: f64,
+        mask: &fba_core::BapMask,
+        pause_s: f64,
+    ) -> Vec<fba_core::BapFrame> {
+        let (mut t, mut next, mut line) = (0.0f64, 1.0f64, 0usize);
+        (0..frames)
+            .map(|i| {
+                let dt = if i == 0 { 0.0 } else { 1.0 / fps };
+                t += dt;
+                if !self.speaking() && t >= next {
+                    let r = if line == 0 || lines.is_empty() {
+                        self.greet()
+                    } else {
+                        self.hear(lines[(line - 1) % lines.len()])
+                    };
+                    line += 1;
+                    next = t + r.duration + pause_s;
+                }
+                Skill::step(self, dt).to_frame(i, mask)
+            })
+            .collect()
+    }
+
     fn idle(&mut self, dt: f64) -> Posture {
         let user = look_at(&self.skel, USER);
         if self.speaking() {
